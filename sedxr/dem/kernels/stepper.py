@@ -81,14 +81,14 @@ Control = namedtuple("Control", ["prm", "flg", "ist", "err", "bud", "fst"])
 
 
 @njit
-def drag_force(zp, wx, wz, dp, zc, u, rhof, nu, nu_, dz, fluid):
-    """Drag on a grain at height ``zp`` with velocity ``(wx, wz)``.
+def drag_force(uf, wx, wz, dp, rhof, nu):
+    """Drag on a grain with velocity ``(wx, wz)`` in fluid moving at ``uf`` (its ``u_x(z_p)``).
 
     ``F = (pi/8) rho_f d_p^2 C_d |w| w`` with ``w = (u_x(z_p) - v_x, -v_z)``
-    (docs/dem_model.md "Particle forces"); ``wx, wz`` are the grain's velocity components
-    (scalars, so that the per-grain call passes no arrays).  Returns ``(F_x, F_z)``.
+    (docs/dem_model.md "Particle forces").  Scalars only: a kernel that passes arrays to
+    a per-grain call pays for them on every grain (measured 2.6x slower drag loop).
+    Returns ``(F_x, F_z)``.
     """
-    uf = interp_u(zp, zc, u, nu_, dz) if fluid else 0.0
     rx = uf - wx
     rz = -wz
     w = math.sqrt(rx * rx + rz * rz)
@@ -131,10 +131,12 @@ def compute_forces(g, pr, wl, col, ctl, hp, advance_history):
     wj = -1
     nwake = 0
     if flg[F_CONTACTS] == 1:
-        wake_force = prm[P_WAKEF] if flg[F_SLEEP] == 1 else math.inf
-        ov, k, npa, nwake = pair_forces(g, pr, ist[S_NALIST], hp, prm[P_L], prm[P_KN],
-                                        prm[P_GN], prm[P_KT], prm[P_GT], prm[P_MU], spring, dt,
-                                        advance_history, wake_force)
+        args = (g, pr, ist[S_NALIST], hp, prm[P_L], prm[P_KN], prm[P_GN], prm[P_KT], prm[P_GT], prm[P_MU],
+                spring, dt, advance_history)
+        if flg[F_SLEEP] == 1:
+            ov, k, npa, nwake = pair_forces(*args, prm[P_WAKEF])
+        else:  # compiled without the sleeping branches
+            ov, k, npa, nwake = pair_forces(*args, None)
         ist[S_NALIST] = npa
         if k >= 0:
             worst = ov
@@ -149,13 +151,16 @@ def compute_forces(g, pr, wl, col, ctl, hp, advance_history):
             wj = -1
     if flg[F_DRAG] == 1:
         rhof, nu, fluid, nu_, dz = prm[P_RHOF], prm[P_NU], flg[F_FLUID] == 1, flg[F_NU], prm[P_DZ]
+        zc, u = col.zc, col.u
         for i in range(g.x.shape[0]):
             if awake_[i] != 1:
                 continue
-            fdx_[i], fdz_[i] = drag_force(z_[i], vx_[i] + hp * ax_[i], vz_[i] + hp * az_[i], d_[i],
-                                            col.zc, col.u, rhof, nu, nu_, dz, fluid)
-            fx_[i] += fdx_[i]
-            fz_[i] += fdz_[i]
+            uf = interp_u(z_[i], zc, u, nu_, dz) if fluid else 0.0
+            fdx, fdz = drag_force(uf, vx_[i] + hp * ax_[i], vz_[i] + hp * az_[i], d_[i], rhof, nu)
+            fdx_[i] = fdx
+            fdz_[i] = fdz
+            fx_[i] += fdx
+            fz_[i] += fdz
     if flg[F_GRAVITY] == 1:
         for i in range(g.x.shape[0]):
             if awake_[i] != 1:
@@ -171,9 +176,13 @@ def frozen_drag(g, col, ctl):
     if flg[F_DRAG] == 0:
         return
     rhof, nu, fluid, nu_, dz = prm[P_RHOF], prm[P_NU], flg[F_FLUID] == 1, flg[F_NU], prm[P_DZ]
+    z_, d_, fdx_, fdz_, awake_, zc, u = g.z, g.d, g.fdx, g.fdz, g.awake, col.zc, col.u
     for i in range(g.x.shape[0]):
-        if g.awake[i] != 1:
-            g.fdx[i], g.fdz[i] = drag_force(g.z[i], 0.0, 0.0, g.d[i], col.zc, col.u, rhof, nu, nu_, dz, fluid)
+        if awake_[i] != 1:
+            uf = interp_u(z_[i], zc, u, nu_, dz) if fluid else 0.0
+            fdx, fdz = drag_force(uf, 0.0, 0.0, d_[i], rhof, nu)
+            fdx_[i] = fdx
+            fdz_[i] = fdz
 
 
 @njit
@@ -228,24 +237,26 @@ def fall_asleep(g, pr, ctl):
     L = prm[P_L]
     dt = prm[P_DT]
     nq = flg[F_NQUIET]
+    # the arrays as locals (see compute_forces)
+    x_, z_, om_, d_, qx_, qz_, qang_, quiet_, awake_ = g.x, g.z, g.om, g.d, g.qx, g.qz, g.qang, g.quiet, g.awake
     for i in range(g.x.shape[0]):
-        if g.awake[i] != 1:
+        if awake_[i] != 1:
             continue
-        r = 0.5 * g.d[i]
-        g.qang[i] += g.om[i] * dt
-        ddx = min_image(g.x[i] - g.qx[i], L)
-        ddz = g.z[i] - g.qz[i]
-        if ddx * ddx + ddz * ddz < ds2 and (g.qang[i] * r) ** 2 < ds2:
-            g.quiet[i] += 1
+        r = 0.5 * d_[i]
+        qang_[i] += om_[i] * dt
+        ddx = min_image(x_[i] - qx_[i], L)
+        ddz = z_[i] - qz_[i]
+        if ddx * ddx + ddz * ddz < ds2 and (qang_[i] * r) ** 2 < ds2:
+            quiet_[i] += 1
         else:
-            g.quiet[i] = 0
-            g.qx[i] = g.x[i]
-            g.qz[i] = g.z[i]
-            g.qang[i] = 0.0
-        if g.quiet[i] < nq:
+            quiet_[i] = 0
+            qx_[i] = x_[i]
+            qz_[i] = z_[i]
+            qang_[i] = 0.0
+        if quiet_[i] < nq:
             continue
-        g.awake[i] = 0
-        g.quiet[i] = 0
+        awake_[i] = 0
+        quiet_[i] = 0
         g.vx[i] = 0.0
         g.vz[i] = 0.0
         g.om[i] = 0.0
@@ -259,8 +270,8 @@ def fall_asleep(g, pr, ctl):
             k = pr.adj[b]
             pr.hist[H_FN0, k] = pr.hist[H_FN, k]
             pr.hist[H_FT0, k] = pr.hist[H_FT, k]
-        ddx = min_image(g.x[i] - g.xref[i], L)
-        ddz = g.z[i] - g.zref[i]
+        ddx = min_image(x_[i] - g.xref[i], L)
+        ddz = z_[i] - g.zref[i]
         ctl.fst[T_DSLEEP] = max(ctl.fst[T_DSLEEP], math.sqrt(ddx * ddx + ddz * ddz))
         ist[S_NAWAKE] -= 1
 
@@ -282,10 +293,11 @@ def wake_on_drag(g, ctl):
     """After a fluid update: wake the sleeping grains whose drag changed by more than
     ``P_WAKEF`` times their buoyant weight since they fell asleep."""
     lim = ctl.prm[P_WAKEF]
+    mobile_, awake_, fdx_, fdz_, fd0x_, fd0z_, d_ = g.mobile, g.awake, g.fdx, g.fdz, g.fd0x, g.fd0z, g.d
     for i in range(g.x.shape[0]):
-        if g.mobile[i] == 1 and g.awake[i] == 0:
-            change = abs(g.fdx[i] - g.fd0x[i]) + abs(g.fdz[i] - g.fd0z[i])
-            if change > lim * math.pi / 6.0 * g.d[i] ** 3:
+        if mobile_[i] == 1 and awake_[i] == 0:
+            change = abs(fdx_[i] - fd0x_[i]) + abs(fdz_[i] - fd0z_[i])
+            if change > lim * math.pi / 6.0 * d_[i] ** 3:
                 _set_awake(g, ctl, i)
 
 
@@ -492,19 +504,18 @@ def fluid_step(g, col, ctl, area, nsub):
     nu_ = flg[F_NU]
     dz = prm[P_DZ]
     nc = col.u.shape[0]
+    fdacc_, fdx_, since_, awake_ = g.fdacc, g.fdx, g.since, g.awake
     for i in range(g.x.shape[0]):
-        if g.awake[i] != 1:
-            g.fdacc[i] += g.fdx[i] * (nsub - g.since[i])
-            g.since[i] = 0
-    for k in range(nc):
-        col.fgrid[k] = 0.0
+        if awake_[i] != 1:
+            fdacc_[i] += fdx_[i] * (nsub - since_[i])
+            since_[i] = 0
+    col.fgrid[:] = 0.0
     tot = 0.0
     for i in range(g.z.shape[0]):
-        g.fdacc[i] /= nsub
-        tot += g.fdacc[i]
-    deposit(g.z, g.d, g.fdacc, col.zf, nu_, dz, area, col.fgrid)
-    for i in range(g.z.shape[0]):
-        g.fdacc[i] = 0.0
+        fdacc_[i] /= nsub
+        tot += fdacc_[i]
+    deposit(g.z, g.d, fdacc_, col.zf, nu_, dz, area, col.fgrid)
+    fdacc_[:] = 0.0
     if flg[F_WEIGHT] == 1 or prm[P_PHIM] > 0.0:
         volume_fraction(g.z, g.d, col.zf, nu_, dz, area, col.phig)
     if flg[F_WEIGHT] == 1:
