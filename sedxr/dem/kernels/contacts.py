@@ -57,9 +57,13 @@ def build_pairs(x, z, d, mobile, L, skin, out_pi, out_pj):
     Notes
     -----
     Cells are squares of side ``max(d) + skin``; a particle's cell key is
-    ``iz * nx + ix``.  Particles are sorted by key and each cell of the half stencil is
-    found by binary search, so memory does not grow with the height of the domain
-    (saltating grains far above the bed cost nothing).
+    ``iz * nx + ix``.  Particles are sorted by key; the occupied cells (runs of equal keys)
+    are visited in key order and each meets its half stencil (itself, right, the three
+    cells above).  Those neighbours' keys grow with the cell's, so each is found by a
+    pointer that only moves forward (a binary search only across the periodic seam):
+    O(N) after the sort, and memory does not grow with the height of the domain
+    (saltating grains far above the bed cost nothing).  The pairs are then ordered by a
+    counting sort on ``i`` and an insertion sort of the few ``j`` of each ``i``.
     """
     n = x.shape[0]
     if n < 2:
@@ -82,66 +86,86 @@ def build_pairs(x, z, d, mobile, L, skin, out_pi, out_pj):
             ix = nx - 1
         elif ix < 0:
             ix = 0
-        iz = int((z[i] - zmin) / cell)
-        keys[i] = iz * nx + ix
+        keys[i] = int((z[i] - zmin) / cell) * nx + ix
     order = np.argsort(keys, kind="mergesort")
-    skeys = keys[order]
-    tmp_key = np.empty(cap, dtype=np.int64)
-    m = 0
+    # occupied cells: ukey[c] holds grains order[ustart[c]:ustart[c + 1]]
+    ukey = np.empty(n, dtype=np.int64)
+    ustart = np.empty(n + 1, dtype=np.int64)
+    nu = 0
     for a in range(n):
-        i = order[a]
-        k = skeys[a]
+        k = keys[order[a]]
+        if nu == 0 or k != ukey[nu - 1]:
+            ukey[nu] = k
+            ustart[nu] = a
+            nu += 1
+    ustart[nu] = n
+    ptr = np.zeros(5, dtype=np.int64)  # forward pointers of the right and upper neighbours
+    m = 0
+    for c in range(nu):
+        k = ukey[c]
         iz = k // nx
         ix = k - iz * nx
-        # half stencil: same cell (later entries only), right, and the row above
         for s in range(5):
             if s == 0:
-                jx, jz = ix, iz
-            elif s == 1:
-                jx, jz = ix + 1, iz
+                b = c
             else:
-                jx, jz = ix + s - 3, iz + 1
-            if jx < 0:
-                jx += nx
-            elif jx >= nx:
-                jx -= nx
-            key = jz * nx + jx
-            lo = np.searchsorted(skeys, key, side="left")
-            hi = np.searchsorted(skeys, key, side="right")
-            if s == 0:
-                lo = a + 1
-            for b in range(lo, hi):
-                j = order[b]
-                if mobile[i] == 0 and mobile[j] == 0:
+                if s == 1:
+                    jx, jz = ix + 1, iz
+                else:
+                    jx, jz = ix + s - 3, iz + 1
+                wrap = jx < 0 or jx >= nx
+                if jx < 0:
+                    jx += nx
+                elif jx >= nx:
+                    jx -= nx
+                key = jz * nx + jx
+                if wrap:  # across the seam the key jumps back: search
+                    b = np.searchsorted(ukey[:nu], key)
+                else:
+                    while ptr[s] < nu and ukey[ptr[s]] < key:
+                        ptr[s] += 1
+                    b = ptr[s]
+                if b >= nu or ukey[b] != key:
                     continue
-                dx = min_image(x[j] - x[i], L)
-                dzz = z[j] - z[i]
-                rc = 0.5 * (d[i] + d[j]) + skin
-                if dx * dx + dzz * dzz < rc * rc:
-                    if m >= cap:
-                        return -1
-                    if i < j:
-                        out_pi[m] = i
-                        out_pj[m] = j
-                    else:
-                        out_pi[m] = j
-                        out_pj[m] = i
-                    tmp_key[m] = out_pi[m] * n + out_pj[m]
-                    m += 1
-    srt = np.argsort(tmp_key[:m], kind="mergesort")
+            for a in range(ustart[c], ustart[c + 1]):
+                i = order[a]
+                lo = a + 1 if s == 0 else ustart[b]
+                for e in range(lo, ustart[b + 1]):
+                    j = order[e]
+                    if mobile[i] == 0 and mobile[j] == 0:
+                        continue
+                    dx = min_image(x[j] - x[i], L)
+                    dzz = z[j] - z[i]
+                    rc = 0.5 * (d[i] + d[j]) + skin
+                    if dx * dx + dzz * dzz < rc * rc:
+                        if m >= cap:
+                            return -1
+                        out_pi[m] = min(i, j)
+                        out_pj[m] = max(i, j)
+                        m += 1
+    # order by key: counting sort on i, then insertion sort of each i's partners
     ti = out_pi[:m].copy()
     tj = out_pj[:m].copy()
-    w = 0
-    last = -1
+    start = np.zeros(n + 1, dtype=np.int64)
     for r in range(m):
-        c = srt[r]
-        if tmp_key[c] == last:  # defensive: a pair is listed once for nx >= 3
-            continue
-        last = tmp_key[c]
-        out_pi[w] = ti[c]
-        out_pj[w] = tj[c]
-        w += 1
-    return w
+        start[ti[r] + 1] += 1
+    for i in range(n):
+        start[i + 1] += start[i]
+    fill = start[:n].copy()
+    for r in range(m):
+        i = ti[r]
+        out_pi[fill[i]] = i
+        out_pj[fill[i]] = tj[r]
+        fill[i] += 1
+    for i in range(n):  # (a pair is found once: nx >= 3 keeps the stencil's cells distinct)
+        for r in range(start[i] + 1, start[i + 1]):
+            j = out_pj[r]
+            q = r
+            while q > start[i] and out_pj[q - 1] > j:
+                out_pj[q] = out_pj[q - 1]
+                q -= 1
+            out_pj[q] = j
+    return m
 
 
 @njit
