@@ -67,7 +67,7 @@ def parts(scene, reps=200):
     for r in range(nb + 1):
         if r == 1:
             t0 = time.perf_counter()
-        C.build_pairs(sc.x, sc.z, sc.d, sc.mobile, sc.length, sc.params.skin, sc.npi, sc.npj)
+        C.build_pairs(sc.x, sc.z, sc.d, sc.hskin, sc.mobile, sc.length, sc.npi, sc.npj)
     per_build = (time.perf_counter() - t0) / nb
     builds_per_step = sc.ist[K.S_NBUILDS] / max(sc.ist[K.S_STEP], 1)
     out["contacts (list rebuilds, amortised)"] = per_build * builds_per_step

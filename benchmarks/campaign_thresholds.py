@@ -99,6 +99,11 @@ SERIES = [
     Series("s2000_Ga10_L400_seed1", 2000.0, 10.0, TH_2000, length=400.0, layers=8, kn=30000.0, seed=1,
            stage_duration=200.0, spin_theta=0.02, spinup=100.0, kick=6.0, m_min_frac=0.05, column_height=None,
            varied="seed", notes="kicked start; kn = 30000; s2000_Ga10_L400 with another seed"),
+    # the paper's domain (Section 2: 1181 d, more than 10 bed layers), three seeds
+    *(Series("s2000_Ga10_L1181" + (f"_seed{k}" if k else ""), 2000.0, 10.0, TH_2000, length=1181.0, layers=10,
+             kn=30000.0, seed=k, stage_duration=200.0, spin_theta=0.02, spinup=100.0, kick=6.0, m_min_frac=0.05,
+             column_height=None, group="paper_scale", varied="seed" if k else "baseline",
+             notes="the paper's length and bed depth; kicked start; kn = 30000") for k in range(3)),
     BASE,
     Series("s1.1_Ga20", 1.1, 20.0, TH_11, length=50.0, spin_theta=0.22),
     # speed against error, s = 2.65, Ga = 20: one choice at a time, the 7 stages nearest threshold

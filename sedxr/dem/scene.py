@@ -195,6 +195,7 @@ class Scene:
         self.fdx, self.fdz, self.fdacc = np.zeros(n), np.zeros(n), np.zeros(n)
         self.fx, self.fz, self.tq = np.zeros(n), np.zeros(n), np.zeros(n)
         self.xref, self.zref = self.x.copy(), self.z.copy()
+        self.hskin = np.full(n, 0.5 * self.params.skin)  # set at every list build
         self.mobile = (~self.glued).astype(np.int8)
         # every free grain starts awake (sleeping: Params.sleep)
         self.awake = self.mobile.copy()
@@ -213,7 +214,6 @@ class Scene:
         self.ist[K.S_NAWAKE] = int(self.mobile.sum())
         self.err = np.zeros(K.N_ERR)
         self.bud = np.zeros(K.N_BUD)
-        self.fst = np.zeros(K.N_FST)
         self._refresh_constants()
 
     def _set_pair_capacity(self, cap, keep=0):
@@ -236,13 +236,13 @@ class Scene:
         """The state as the stepping kernel's named tuples (views of the scene's arrays)."""
         g = K.Grains(self.x, self.z, self.vx, self.vz, self.omega, self.ax, self.az, self.al, self.d,
                      self.minv, self.iinv, self.mobile, self.xref, self.zref, self.fdx, self.fdz,
-                     self.fdacc, self.fx, self.fz, self.tq, self.awake, self.quiet, self.qx, self.qz,
+                     self.fdacc, self.fx, self.fz, self.tq, self.hskin, self.awake, self.quiet, self.qx, self.qz,
                      self.qang, self.since, self.fd0x, self.fd0z, self.wake)
         pr = K.Pairs(self.pi, self.pj, self.phist, self.alist, self.inact, self.pstart, self.padj,
                      self.npi, self.npj, self.nphist)
         col = K.Column(self.zc, self.zf, self.u, self.lf, self.fgrid, self.phig, self.sa, self.sb,
                        self.sc, self.sr, self.zerog)
-        ctl = K.Control(self.prm, self.flg, self.ist, self.err, self.bud, self.fst)
+        ctl = K.Control(self.prm, self.flg, self.ist, self.err, self.bud)
         return g, pr, K.Wall(self.wxi, self.wfn, self.wft), col, ctl
 
     def _refresh_constants(self):
@@ -416,9 +416,9 @@ class Scene:
 
     # ---- copies and checkpoints -----------------------------------------------------------
     _STATE = ("x", "z", "vx", "vz", "omega", "d", "glued", "ax", "az", "al", "fdx", "fdz", "fdacc",
-              "xref", "zref", "awake", "quiet", "qx", "qz", "qang", "since", "fd0x", "fd0z", "pstart",
+              "xref", "zref", "hskin", "awake", "quiet", "qx", "qz", "qang", "since", "fd0x", "fd0z", "pstart",
               "pi", "pj", "phist", "alist", "inact", "padj", "wxi", "wfn", "wft", "u", "lf",
-              "ist", "bud", "fst")
+              "ist", "bud")
 
     def _meta(self):
         return dict(name=self.name, length=self.length, s=self.s, Ga=self.Ga, Theta=self.Theta,
@@ -439,8 +439,14 @@ class Scene:
     def load(cls, path) -> Scene:
         """Read a scene written by :meth:`save`; stepping it continues bit for bit."""
         with np.load(os.fspath(path), allow_pickle=False) as f:
+            # files from before per-grain skins (sedxr <= 0.1.0) lack hskin: their list was
+            # built with the uniform skin, which is hskin = skin/2, the default
+            missing = set(cls._STATE) - set(f.files) - {"hskin"}
+            if missing or "meta" not in f.files:
+                raise ValueError(f"{os.fspath(path)} is not a Scene file written by Scene.save: it lacks "
+                                 f"{sorted(missing | ({'meta'} - set(f.files)))}")
             meta = json.loads(str(f["meta"]))
-            arrays = {k: f[k].copy() for k in cls._STATE}
+            arrays = {k: f[k].copy() for k in cls._STATE if k in f.files}
         return cls._from_state(meta, arrays)
 
     @classmethod
@@ -462,7 +468,7 @@ class Scene:
         scene._allocate()
         cap = arrays["pi"].size
         scene._set_pair_capacity(cap)
-        for k in cls._STATE:
+        for k in arrays:
             getattr(scene, k)[...] = arrays[k]
         if bed_top is not None:
             scene.bed_top = bed_top

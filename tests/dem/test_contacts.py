@@ -181,29 +181,29 @@ def test_contact_list_matches_brute_force(seed):
     """Cell-list pairs equal the O(N^2) search, in the same key order (i < j, by i then j).
 
     Periodic in x (pairs across the seam), glued-glued pairs left out, a few grains far
-    above the bed (the cells do not span the height), random sizes and skins.
+    above the bed (the cells do not span the height), random sizes and per-grain skins.
     """
     from sedxr.dem.kernels.contacts import build_pairs
 
     rng = np.random.default_rng(seed)
     n = int(rng.integers(50, 400))
-    skin = float(rng.uniform(0.05, 1.0))
+    h = rng.uniform(0.02, 0.5, n) if seed % 2 else np.full(n, rng.uniform(0.02, 0.5))
     d = rng.uniform(0.8, 1.2, n)
-    L = max(float(rng.uniform(5.0, 40.0)), 3.0 * (d.max() + skin) + 0.1)
+    L = max(float(rng.uniform(5.0, 40.0)), 3.0 * (d.max() + 2 * h.max()) + 0.1)
     x = rng.uniform(0, L, n)
     z = rng.uniform(0.6, 12, n)
     z[: n // 20] = rng.uniform(50.0, 1e4, n // 20)
     mobile = (rng.uniform(size=n) > 0.3).astype(np.int8)
     cap = 40 * n
     out = [np.zeros(cap, np.int32), np.zeros(cap, np.int32)]
-    m = build_pairs(x, z, d, mobile, L, skin, *out)
+    m = build_pairs(x, z, d, h, mobile, L, *out)
     got = list(zip(out[0][:m].tolist(), out[1][:m].tolist()))
     want = []
     for i in range(n):
         for j in range(i + 1, n):
             dx = (x[j] - x[i] + L / 2) % L - L / 2
-            close = dx * dx + (z[j] - z[i]) ** 2 < (0.5 * (d[i] + d[j]) + skin) ** 2
+            close = dx * dx + (z[j] - z[i]) ** 2 < (0.5 * (d[i] + d[j]) + h[i] + h[j]) ** 2
             if close and (mobile[i] or mobile[j]):
                 want.append((i, j))
     assert got == want
-    assert build_pairs(x, z, d, mobile, L, skin, out[0][: m - 1], out[1][: m - 1]) == -1  # overflow reported
+    assert build_pairs(x, z, d, h, mobile, L, out[0][: m - 1], out[1][: m - 1]) == -1  # overflow reported

@@ -35,17 +35,20 @@ def min_image(dx, L):
 
 
 @njit
-def build_pairs(x, z, d, mobile, L, skin, out_pi, out_pj):
+def build_pairs(x, z, d, h, mobile, L, out_pi, out_pj):
     """Verlet neighbour list from a cell list (periodic in x), sorted by key ``i*N + j``.
 
     Parameters
     ----------
     x, z, d : ndarray (N,), [d]
         Centres and diameters.
+    h : ndarray (N,), [d]
+        Each grain's share of the Verlet skin: pairs closer than ``(d_i + d_j)/2 + h_i + h_j``
+        (a uniform skin ``s`` is ``h = s/2``).
     mobile : ndarray (N,), int8
         1 for free grains, 0 for glued ones (glued-glued pairs are never listed).
-    L, skin : float, [d]
-        Periodic length and Verlet skin; pairs closer than ``(d_i + d_j)/2 + skin``.
+    L : float, [d]
+        Periodic length.
     out_pi, out_pj : ndarray (capacity,), int32
         Receive the list, ``i < j``, sorted by key.
 
@@ -56,7 +59,7 @@ def build_pairs(x, z, d, mobile, L, skin, out_pi, out_pj):
 
     Notes
     -----
-    Cells are squares of side ``max(d) + skin``; a particle's cell key is
+    Cells are squares of side ``max(d) + 2 max(h)``; a particle's cell key is
     ``iz * nx + ix``.  Particles are sorted by key; the occupied cells (runs of equal keys)
     are visited in key order and each meets its half stencil (itself, right, the three
     cells above).  Those neighbours' keys grow with the cell's, so each is found by a
@@ -70,13 +73,13 @@ def build_pairs(x, z, d, mobile, L, skin, out_pi, out_pj):
         return 0
     cap = out_pi.shape[0]
     dmax = 0.0
+    hmax = 0.0
     zmin = z[0]
     for i in range(n):
-        if d[i] > dmax:
-            dmax = d[i]
-        if z[i] < zmin:
-            zmin = z[i]
-    cell = dmax + skin
+        dmax = max(dmax, d[i])
+        hmax = max(hmax, h[i])
+        zmin = min(zmin, z[i])
+    cell = dmax + 2.0 * hmax
     nx = int(L / cell)  # the Scene guarantees nx >= 3 (each stencil cell distinct)
     cw = L / nx
     keys = np.empty(n, dtype=np.int64)
@@ -136,7 +139,7 @@ def build_pairs(x, z, d, mobile, L, skin, out_pi, out_pj):
                         continue
                     dx = min_image(x[j] - x[i], L)
                     dzz = z[j] - z[i]
-                    rc = 0.5 * (d[i] + d[j]) + skin
+                    rc = 0.5 * (d[i] + d[j]) + h[i] + h[j]
                     if dx * dx + dzz * dzz < rc * rc:
                         if m >= cap:
                             return -1

@@ -12,8 +12,7 @@ workspace) and :class:`Control` (packed parameters, switches, counters and repor
 
 Layout of the packed arrays of :class:`Control` (indices below):
 ``prm`` float64 scalars, ``flg`` int64 switches, ``ist`` int64 counters (mutable),
-``err`` float64 error report (mutable), ``bud`` float64 momentum budget (mutable),
-``fst`` float64 state (mutable).
+``err`` float64 error report (mutable), ``bud`` float64 momentum budget (mutable).
 """
 
 from __future__ import annotations
@@ -55,15 +54,16 @@ N_ERR = 5
 # bud: impulses per unit bed length (x momentum), summed over fluid updates
 B_TOP, B_WALL, B_DRAG_FLUID, B_DRAG_GRAINS = range(4)
 N_BUD = 4
-# fst: largest displacement since the last list build among the grains asleep now
-T_DSLEEP = 0
-N_FST = 1
+# a grain's share of the Verlet skin lasts it about this many steps at its speed of the last
+# list build (between skin/2 and 2 skin; see rebuild_pairs)
+SKIN_STEPS = 25
 
 OK, ERR_OVERFLOW, ERR_OVERLAP, ERR_NONFINITE, ERR_SPEED = 0, 1, 2, 3, 4
 
 Grains = namedtuple("Grains", [
     "x", "z", "vx", "vz", "om", "ax", "az", "al", "d", "minv", "iinv", "mobile", "xref", "zref",
     "fdx", "fdz", "fdacc", "fx", "fz", "tq",
+    "hskin",  # the grain's share of the Verlet skin at the last list build (see rebuild_pairs)
     # sleeping: awake (1 awake, 0 asleep or glued, 2 waking this step), consecutive quiet
     # steps, where the quiet time began (position, turned angle since), the substep of the
     # fluid interval it fell asleep in, its drag then, and a scratch list of grains to wake
@@ -77,7 +77,7 @@ Pairs = namedtuple("Pairs", [
     "npi", "npj", "nhist"])        # scratch of the rebuild
 Wall = namedtuple("Wall", ["xi", "fn", "ft"])
 Column = namedtuple("Column", ["zc", "zf", "u", "lf", "fgrid", "phig", "sa", "sb", "sc", "sr", "zerog"])
-Control = namedtuple("Control", ["prm", "flg", "ist", "err", "bud", "fst"])
+Control = namedtuple("Control", ["prm", "flg", "ist", "err", "bud"])
 
 
 @njit
@@ -270,9 +270,6 @@ def fall_asleep(g, pr, ctl):
             k = pr.adj[b]
             pr.hist[H_FN0, k] = pr.hist[H_FN, k]
             pr.hist[H_FT0, k] = pr.hist[H_FT, k]
-        ddx = min_image(x_[i] - g.xref[i], L)
-        ddz = z_[i] - g.zref[i]
-        ctl.fst[T_DSLEEP] = max(ctl.fst[T_DSLEEP], math.sqrt(ddx * ddx + ddz * ddz))
         ist[S_NAWAKE] -= 1
 
 
@@ -303,10 +300,31 @@ def wake_on_drag(g, ctl):
 
 @njit
 def rebuild_pairs(g, pr, ctl):
-    """Rebuild the neighbour list, its per-grain index and the active list; False on overflow."""
+    """Rebuild the neighbour list, its per-grain index and the active list; False on overflow.
+
+    Each grain gets its own share ``h_i`` of the skin: a pair is listed when its gap is below
+    ``h_i + h_j``, and the list is rebuilt once any grain may have moved ``h_i`` (see
+    :func:`advance`), which keeps every unlisted pair apart.  ``h_i = |v_i| SKIN_STEPS dt``
+    within ``[skin/2, 2 skin]`` (and within what keeps three cells across the domain): slow
+    grains keep the plain half skin, a saltating grain gets a wider one, so that it no longer
+    forces a rebuild of the whole list every few steps (measured, s = 2000, Ga = 10 on 400 d:
+    every 3 steps with the uniform skin).
+    """
     ist = ctl.ist
+    prm = ctl.prm
     n = g.x.shape[0]
-    m = build_pairs(g.x, g.z, g.d, g.mobile, ctl.prm[P_L], ctl.prm[P_SKIN], pr.npi, pr.npj)
+    skin, dt, L = prm[P_SKIN], prm[P_DT], prm[P_L]
+    dmax = 0.0
+    for i in range(n):
+        dmax = max(dmax, g.d[i])
+    # nx >= 3 cells of dmax + 2 max(h) across L (the Scene ensures L >= 3 (dmax + skin)); a hair
+    # under half the room, so that rounding cannot make it two
+    hcap = min(2.0 * skin, 0.4995 * (L / 3.0 - dmax))
+    vx_, vz_, hskin_ = g.vx, g.vz, g.hskin
+    for i in range(n):
+        h = math.sqrt(vx_[i] * vx_[i] + vz_[i] * vz_[i]) * (SKIN_STEPS * dt)
+        hskin_[i] = min(max(h, 0.5 * skin), hcap)
+    m = build_pairs(g.x, g.z, g.d, hskin_, g.mobile, L, pr.npi, pr.npj)
     if m < 0:
         return False
     carry_history(n, pr.pi, pr.pj, pr.hist, ist[S_NPAIRS], pr.npi, pr.npj, pr.nhist, m)
@@ -342,7 +360,6 @@ def rebuild_pairs(g, pr, ctl):
     ist[S_NALIST] = na
     ist[S_REBUILD] = 0
     ist[S_NBUILDS] += 1
-    ctl.fst[T_DSLEEP] = 0.0
     for i in range(n):
         g.xref[i] = g.x[i]
         g.zref[i] = g.z[i]
@@ -359,10 +376,11 @@ def advance(nsteps, g, pr, wl, col, ctl):
     ``I = m d_p^2/10``.  Kick-drift-kick; the velocity-dependent forces (dashpots, drag)
     use the half-step velocity plus half a step of the old acceleration (a prediction of
     v(t + dt), second order like the conservative part).  The neighbour list is rebuilt at
-    the end of a step when a grain may move by more than half the skin before the next
-    check.  Every ``N_c`` steps the fluid column takes one implicit step with the drag
-    averaged over those steps.  Only awake grains are integrated; with ``F_SLEEP`` quiet
-    grains fall asleep and wake on a change of their contact force or drag.
+    the end of a step when a grain may move by more than its share of the skin
+    (:func:`rebuild_pairs`) before the next check.  Every ``N_c`` steps the fluid column
+    takes one implicit step with the drag averaged over those steps.  Only awake grains are
+    integrated; with ``F_SLEEP`` quiet grains fall asleep and wake on a change of their
+    contact force or drag.
 
     Returns
     -------
@@ -375,7 +393,7 @@ def advance(nsteps, g, pr, wl, col, ctl):
     x_, z_, vx_, vz_, om_, ax_ = g.x, g.z, g.vx, g.vz, g.om, g.ax
     az_, al_, d_, minv_, iinv_, xref_ = g.az, g.al, g.d, g.minv, g.iinv, g.xref
     zref_, fdx_, fdacc_, fx_, fz_, tq_ = g.zref, g.fdx, g.fdacc, g.fx, g.fz, g.tq
-    awake_ = g.awake
+    awake_, hskin_ = g.awake, g.hskin
     prm, flg, ist, err = ctl.prm, ctl.flg, ctl.ist, ctl.err
     dt = prm[P_DT]
     hdt = 0.5 * dt
@@ -430,8 +448,6 @@ def advance(nsteps, g, pr, wl, col, ctl):
             err[E_VALUE] = worst
             return ERR_OVERLAP
         # second kick, non-finite check, displacement for the neighbour list
-        dmax2 = 0.0
-        vmax = 0.0
         for i in range(g.x.shape[0]):
             if awake_[i] != 1:
                 continue
@@ -459,19 +475,16 @@ def advance(nsteps, g, pr, wl, col, ctl):
                 err[E_OTHER] = -1
                 err[E_VALUE] = math.sqrt(v2)
                 return ERR_SPEED
-            if contacts:
+            if contacts and ist[S_REBUILD] == 0:
+                # rebuild before the grain can have moved more than its skin share since the
+                # last build (a sleeping grain does not move: its last awake check holds)
                 ddx = min_image(x_[i] - xref_[i], L)
                 ddz = z_[i] - zref_[i]
                 r2 = ddx * ddx + ddz * ddz
-                if r2 > dmax2:
-                    dmax2 = r2
-                if v2 > vmax:
-                    vmax = v2
-        if contacts:
-            # rebuild before a grain can have moved more than skin/2 since the last build
-            dmax = max(math.sqrt(dmax2), ctl.fst[T_DSLEEP])
-            if dmax + 2.0 * math.sqrt(vmax) * dt > 0.5 * prm[P_SKIN]:
-                ist[S_REBUILD] = 1
+                h = hskin_[i]
+                if 4.0 * r2 > h * h or 16.0 * v2 * dt * dt > h * h:  # else surely within
+                    if math.sqrt(r2) + 2.0 * math.sqrt(v2) * dt > h:
+                        ist[S_REBUILD] = 1
         ist[S_STEP] = step
         if fluid:
             for i in range(g.x.shape[0]):
