@@ -197,7 +197,7 @@ def contact_law(meff, delta, vn, vt, xi, prm_kn, prm_gn, prm_kt, prm_gt, mu, spr
     (truncated so that it alone carries the Coulomb force when sliding) if ``spring``, else a
     regularised Coulomb law (viscous up to the limit).  Returns (F_n, F_t, new xi).
     """
-    if vn > 0.0 and delta < vn * dt:
+    if delta < vn * dt:  # (delta > 0 here, so vn > 0)
         # First step in contact (touch within the last step, at t - delta/vn).  The force of
         # this step stands for the impulse over [t - dt/2, t + dt/2] and, since the previous
         # step saw no overlap, also for what it missed before t - dt/2: together the exact
