@@ -302,6 +302,10 @@ def test_sigkill_of_the_sweep_process_then_resume(client, tmp_path):
     states = [e["status"] for e in man["runs"].values()]
     n = sweep.counts(archive)
     assert n["active"] is False and n["running"] == 0 and n["done"] == states.count("done")
+    # an attempt is a run that started: queued runs that never ran have none (one worker: at
+    # most the run it was executing when killed)
+    assert all(e["attempts"] == 1 for e in man["runs"].values() if e["status"] == "done")
+    assert sum(e["attempts"] for e in man["runs"].values() if e["status"] != "done") <= 1
     # rerun on the module's cluster
     report = sweep.run(cfg, archive, client=client, progress=False)
     print(f"\nkill test: killed after {n_done} recorded runs ({len(finished_before)} files, states "
@@ -311,6 +315,7 @@ def test_sigkill_of_the_sweep_process_then_resume(client, tmp_path):
     files = sorted(f.name for f in archive.glob("run_*.nc"))
     man = manifest(archive)
     assert files == sorted(e["file"] for e in man["runs"].values())  # every run exactly once
+    assert sorted(e["attempts"] for e in man["runs"].values())[:7] == [1] * 7  # the killed one may have 2
     keys = [xr.open_dataset(archive / f).attrs["sedxr_sweep_key"] for f in files]
     assert sorted(keys) == sorted(man["runs"]) and len(set(keys)) == 8
     after = snapshot(archive)

@@ -27,6 +27,13 @@ __all__ = ["Scene", "binary_collision", "settling_grain", "fluid_column", "sedim
 _PARTICLE_ARRAYS = ("x", "z", "vx", "vz", "omega", "d")
 
 
+# Largest overlap a new Scene accepts, as a fraction of the smaller diameter.  An overlap
+# stores k_n delta^2/2 per unit effective mass, released at the first step (0.4 d gave grain
+# speeds ~28 sqrt(g~ d)); a settled bed overlaps by its weight over k_n, 0.004 d for 10 layers
+# at the default k_n and 0.04 d for 40 layers at k_n = 2000.
+INITIAL_OVERLAP_MAX = 0.1
+
+
 class SimulationError(RuntimeError):
     """A run stopped because the state blew up (overlap beyond the bound or non-finite)."""
 
@@ -67,6 +74,10 @@ class Scene:
     sample_height : float, [d]
         Top of the uniform part of the grid (spacing ``params.dz``), which is also the
         sampling grid of the output profiles.  Default: 20 d above the highest grain.
+    max_initial_overlap : float, [1]
+        Largest overlap of two grains, or of a grain and the wall, accepted, as a fraction
+        of the smaller diameter, in ``[0, 1)`` (default ``INITIAL_OVERLAP_MAX`` = 0.1).  An
+        overlap is released as kinetic energy at the first step; raise it only on purpose.
 
     Notes
     -----
@@ -79,7 +90,7 @@ class Scene:
     def __init__(self, x, z, d, vx=None, vz=None, omega=None, glued=None, *, length,
                  s=math.inf, Ga=math.nan, Theta=0.0, contacts=True, gravity=True, drag=False,
                  added_mass=None, fluid=False, wall=True, params=None, column_height=None,
-                 sample_height=None, name="custom"):
+                 sample_height=None, name="custom", max_initial_overlap=INITIAL_OVERLAP_MAX):
         self.params = params if params is not None else Params()
         if not isinstance(self.params, Params):
             raise TypeError("params must be a sedxr.dem.Params")
@@ -117,10 +128,15 @@ class Scene:
         if contacts and n and self.length < 3.0 * (d.max() + self.params.skin):
             raise _bad("length", length, f"[{3.0 * (d.max() + self.params.skin):.3g}, inf) "
                        "(three contact cells across the periodic domain)")
-        if wall and n and np.any(z[~glued] < 0.5 * d[~glued] * (1 - self.params.max_overlap)):
-            raise ValueError("grains overlap the bottom wall at z = 0 beyond max_overlap")
+        if not (0.0 <= max_initial_overlap < 1.0):
+            raise _bad("max_initial_overlap", max_initial_overlap, "[0, 1)")
+        if wall and n and np.any(z[~glued] < d[~glued] * (0.5 - max_initial_overlap)):
+            k = int(np.argmin(np.where(~glued, z / d, np.inf)))
+            raise ValueError(f"grain {k} overlaps the bottom wall at z = 0 by {0.5 - z[k] / d[k]:.3g} of its "
+                             f"diameter; the valid range of initial overlaps is [0, max_initial_overlap = "
+                             f"{max_initial_overlap}]")
         if contacts:
-            _check_overlaps(np.mod(x, self.length), z, d, glued, self.length, self.params.max_overlap)
+            _check_overlaps(np.mod(x, self.length), z, d, glued, self.length, max_initial_overlap)
         self.x = np.mod(x, self.length)
         self.z, self.d, self.vx, self.vz, self.omega = z, d, vx, vz, omega
         self.glued = glued
@@ -502,8 +518,8 @@ class Scene:
 
 
 def _check_overlaps(x, z, d, glued, length, max_overlap):
-    """Refuse grains overlapping by more than ``max_overlap`` of the smaller diameter, the
-    engine's blow-up bound (coincident grains included: they divided by zero)."""
+    """Refuse grains overlapping by more than ``max_overlap`` of the smaller diameter
+    (coincident grains included: they divided by zero)."""
     from scipy.spatial import cKDTree
 
     free = ~glued
@@ -523,7 +539,8 @@ def _check_overlaps(x, z, d, glued, length, max_overlap):
     if bad.any():
         k = int(np.argmax(np.where(bad, overlap, -np.inf)))
         raise ValueError(f"grains {i[k]} and {j[k]} overlap by {overlap[k]:.3g} of the smaller diameter; the "
-                         f"valid range of initial overlaps is [0, max_overlap = {max_overlap}] (coincident: 1)")
+                         f"valid range of initial overlaps is [0, max_initial_overlap = {max_overlap}] "
+                         "(coincident: 1)")
 
 
 def check_drag_stability(p, s, Ga, Theta, dmin, ca, fluid):
@@ -684,7 +701,11 @@ def sediment_bed(s, Ga, Theta, length=100.0, layers=10, seed=0, *, params=None, 
     z = np.concatenate([zg, np.array(zs)])
     d = np.concatenate([dg, df])
     glued = np.concatenate([np.ones(xg.size, bool), np.zeros(nfree, bool)])
-    settle = Scene(x, z, d, glued=glued, length=length, contacts=True, gravity=True,
+    # the first row starts overlapping the glued one (up to 0.43 d): released at once, it
+    # scatters the grains, which settle as a random rain.  (From a lattice without overlaps
+    # the bed settles ordered, with a smoother top: z0 over it 3.6x smaller, measured with
+    # tests/dem/test_fluid.py's hindered-mixing check.)
+    settle = Scene(x, z, d, glued=glued, length=length, contacts=True, gravity=True, max_initial_overlap=0.5,
                    drag=False, added_mass=False, fluid=False, wall=True,
                    params=params.replace(e=0.1), sample_height=z.max() + 2.0, column_height=z.max() + 2.0)
     # settle: chunks of one time unit until the mean speed is below 1e-3 sqrt(g~ d)

@@ -280,10 +280,16 @@ def _drive(archive: Path, man: Manifest, runs: list[dict[str, Any]], todo: list[
                desc=f"sweep {archive.name}")
     ran = 0
     outcome = "interrupted"
+    started: set[str] = set()  # runs of this session seen running or finished: an attempt each
+
+    def attempt(key: str) -> None:
+        if key not in started:
+            started.add(key)
+            man["runs"][key]["attempts"] = man["runs"][key].get("attempts", 0) + 1
+
     try:
         for p in todo:
             entry = man["runs"][p["key"]]
-            entry["attempts"] = entry.get("attempts", 0) + 1
             entry.pop("error", None)
             fut = c.submit(execute, task_obj.func, p["spec"], p["key"], str(archive), p["file"],
                            key=f"sedxr-run-{p['key']}", pure=False, retries=0)
@@ -295,6 +301,7 @@ def _drive(archive: Path, man: Manifest, runs: list[dict[str, Any]], todo: list[
             for fut in [f for f in pending if f.done()]:
                 pending.discard(fut)
                 p = futures[fut]
+                attempt(p["key"])
                 _record(man["runs"][p["key"]], fut)
                 ran += 1
                 changed = True
@@ -304,6 +311,7 @@ def _drive(archive: Path, man: Manifest, runs: list[dict[str, Any]], todo: list[
                 entry = man["runs"][futures[fut]["key"]]
                 is_running = fut.key in running
                 if is_running and entry["status"] != Status.RUNNING:
+                    attempt(futures[fut]["key"])
                     entry.update({"status": Status.RUNNING, "started": now()})
                     changed = True
                 elif not is_running and entry["status"] == Status.RUNNING:

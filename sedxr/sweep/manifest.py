@@ -50,7 +50,7 @@ class RunEntry(TypedDict):
     file: str
     spec: dict[str, Any]
     status: Status
-    attempts: int
+    attempts: int  # times the run started executing (queued runs that never ran do not count)
     size: NotRequired[int]
     sha256: NotRequired[str]
     wall_time: NotRequired[float | None]

@@ -51,6 +51,19 @@ def test_coincident_and_deeply_overlapping_grains_are_refused():
     dem.Scene([5.0, 5.99], [3.0, 3.0], [1.0, 1.0], length=10.0)  # touching: fine
 
 
+def test_initial_overlap_beyond_a_tenth_is_refused():
+    # before: 0.4 d was accepted and released as kinetic energy 8.45 at the first step
+    with pytest.raises(ValueError, match=r"grains 0 and 1 overlap by 0.4 of the smaller diameter; the valid "
+                                         r"range of initial overlaps is \[0, max_initial_overlap = 0.1\]"):
+        dem.Scene([5.0, 5.6], [3.0, 3.0], [1.0, 1.0], length=10.0)
+    dem.Scene([5.0, 5.6], [3.0, 3.0], [1.0, 1.0], length=10.0, max_initial_overlap=0.5)  # on purpose
+    with pytest.raises(ValueError, match=r"parameter max_initial_overlap=1.0 is invalid: valid range is \[0, 1\)"):
+        dem.Scene([5.0], [3.0], [1.0], length=10.0, max_initial_overlap=1.0)
+    with pytest.raises(ValueError, match=r"grain 0 overlaps the bottom wall at z = 0 by 0.2 of its diameter"):
+        dem.Scene([5.0], [0.3], [1.0], length=10.0)
+    dem.Scene([5.0, 5.91], [3.0, 3.0], [1.0, 1.0], length=10.0)  # 0.09: accepted
+
+
 @pytest.mark.parametrize("kwargs, match", [
     ({"checkpoint_every": 0}, r"checkpoint_every=0 is invalid: valid values are integers >= 1"),
     ({"checkpoint_every": -1}, r"checkpoint_every=-1"),
