@@ -584,3 +584,47 @@ def test_cessation_task_starts_from_a_saved_scene(client, tmp_path):
             sweep.validate_config({**cfg, "cessation": {**ces, "start": bad}})
     with pytest.raises(sweep.ConfigError, match=r"start .* and \[scene\] .* exclude each other"):
         sweep.validate_config({**cfg, "scene": {"length": 8.0}})
+
+
+def test_cessation_task_resumes_an_interrupted_series_from_its_checkpoint(tmp_path):
+    """A run interrupted after two of its three stages continues from the checkpoint in
+    sweep.checkpoint_folder() (the stages done are not run again) and equals the series
+    run in one go; the folder is removed once the run's file is in the archive.  The kicked
+    start at a spin-up Shields number of its own travels in the spec."""
+    ces = {"thetas": [0.3, 0.2, 0.15], "stage_duration": 5.0, "sample_every": 0.5, "spinup": 1.0,
+           "spinup_theta": 0.4, "kick": 2.0}
+    cfg = {"sweep": {"task": "dem.cessation"}, "scene": {"length": 8.0, "layers": 2, "seed": 0, "settle_time": 2.0},
+           "cessation": ces, "grid": {"s": [2.65], "Ga": [20.0]}}
+    (p,) = sweep.plan(cfg)
+    assert p["spec"]["options"]["cessation"]["kick"] == 2.0
+    folder = tmp_path / ".checkpoints" / p["key"]
+    assert sweep.checkpoint_folder() is None
+
+    def bed():
+        return dem.sediment_bed(2.65, 20.0, 0.3, length=8.0, layers=2, seed=0, settle_time=2.0)
+
+    kw = {k: v for k, v in ces.items() if k != "thetas"}
+    first_two = dem.cessation(bed(), ces["thetas"][:2], checkpoint=folder, progress=False, **kw)  # "interrupted"
+    (tmp_path / ".tmp").mkdir()
+    info = worker.execute(tasks.dem_cessation_task, p["spec"], p["key"], str(tmp_path), p["file"])
+    assert info["status"] == "done", info
+    assert not folder.exists()
+    with xr.open_dataset(tmp_path / p["file"]) as ds:
+        assert ds.sizes["Theta"] == 3 and ds.attrs["kick"] == 2.0 and ds.attrs["spinup_theta"] == 0.4
+        np.testing.assert_array_equal(ds.stage_wall_time.values[:2], first_two.stage_wall_time.values)
+        whole = dem.cessation(bed(), ces["thetas"], progress=False, **kw)
+        np.testing.assert_array_equal(ds.M.values, whole.M.values)
+    with pytest.raises(sweep.ConfigError, match=r"\[cessation\] kick = 'fast' is invalid: valid values are numbers"):
+        sweep.validate_config({**cfg, "cessation": {**ces, "kick": "fast"}})
+    with pytest.raises(sweep.ConfigError, match=r"spinup_theta = -1.0 is outside the valid range \(0, inf\)"):
+        sweep.validate_config({**cfg, "cessation": {**ces, "spinup_theta": -1.0}})
+
+
+def test_kick_launches_the_top_of_the_bed():
+    sc = dem.sediment_bed(2.65, 20.0, 0.1, length=20.0, layers=4, seed=0, settle_time=2.0)
+    dem.kick_surface(sc, 5.0)
+    top = (~sc.glued) & (sc.z > sc.bed_top - 1.5)
+    assert top.sum() >= 20 and np.all(sc.vx[top] == 5.0) and np.all(sc.vz[top] == 1.5)
+    assert np.all(sc.vx[~top] == 0.0)
+    with pytest.raises(ValueError, match="kick needs a bed with a surface"):
+        dem.kick_surface(dem.Scene([1.0], [2.0], [1.0], length=10.0), 1.0)

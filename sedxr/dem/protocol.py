@@ -23,12 +23,12 @@ from ..meta import __version__
 from .runner import run, window_count
 from .scene import Scene
 
-__all__ = ["cessation", "run_stage", "validate_cessation"]
+__all__ = ["cessation", "kick_surface", "run_stage", "validate_cessation"]
 
 _DECAY_VARS = ("Q", "M", "kinetic_energy")
 
 
-def validate_cessation(thetas, stage_duration, sample_every, spinup, stop_ratio):
+def validate_cessation(thetas, stage_duration, sample_every, spinup, stop_ratio, spinup_theta=None, kick=0.0):
     """Check the arguments of :func:`cessation` (``ValueError`` naming the bad one); ``thetas`` as floats."""
     thetas = np.asarray(thetas, dtype=float)
     if thetas.ndim != 1 or thetas.size < 2:
@@ -51,7 +51,34 @@ def validate_cessation(thetas, stage_duration, sample_every, spinup, stop_ratio)
                              f"sample_every = {sample_every!r} (sedxr.dem.run's windows)")
     if not 0 <= stop_ratio < 1:
         raise ValueError(f"stop_ratio = {stop_ratio!r} is outside the valid range [0, 1)")
+    if spinup_theta is not None and not (math.isfinite(spinup_theta) and spinup_theta > 0):
+        raise ValueError(f"spinup_theta = {spinup_theta!r} is outside the valid range (0, inf)")
+    if not (math.isfinite(kick) and kick >= 0):
+        raise ValueError(f"kick = {kick!r} is outside the valid range [0, inf) (grain speed, sqrt(g~ d))")
     return thetas
+
+
+def kick_surface(scene: Scene, speed: float, depth: float = 1.5) -> None:
+    """Launch the free grains of the top ``depth`` of the bed at ``(speed, 0.3 speed)``.
+
+    A start for saltation: a static bed of heavy grains in air is not entrained by the fluid
+    near the threshold (s = 2000, Ga = 10: no transport at Θ = 0.03 within 120 time units),
+    so the protocol starts from grains already in flight, as the paper's steady states do.
+
+    Parameters
+    ----------
+    scene : Scene
+        A bed with ``bed_top`` (:func:`sedxr.dem.sediment_bed`); changed in place.
+    speed : float, [sqrt(g~ d)]
+        Horizontal launch speed; the vertical one is 0.3 times it.
+    depth : float, [d]
+        The grains with centres less than ``depth`` below ``bed_top`` are launched.
+    """
+    if scene.bed_top is None:
+        raise ValueError("kick needs a bed with a surface (scene.bed_top): build it with sedxr.dem.sediment_bed")
+    m = (~scene.glued) & (scene.z > scene.bed_top - depth)
+    scene.vx[m] = speed
+    scene.vz[m] = 0.3 * speed
 
 
 def run_stage(scene, theta, stage_duration, sample_every, hist_band, relax_fluid):
@@ -84,8 +111,8 @@ def run_stage(scene, theta, stage_duration, sample_every, hist_band, relax_fluid
 
 
 def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: float, spinup: float = 0.0,
-              stop_ratio: float = 0.02, relax_fluid: bool = True, hist_band=None, checkpoint=None,
-              progress: bool = True) -> xr.Dataset:
+              spinup_theta: float | None = None, kick: float = 0.0, stop_ratio: float = 0.02,
+              relax_fluid: bool = True, hist_band=None, checkpoint=None, progress: bool = True) -> xr.Dataset:
     """Cessation protocol: average the steady load of each stage of a decreasing Θ sequence.
 
     Parameters
@@ -99,7 +126,14 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
     sample_every : float, [sqrt(d/g~)]
         Sampling window.
     spinup : float, [sqrt(d/g~)]
-        Extra time at ``thetas[0]`` before the first stage, to reach the mobile steady state.
+        Extra time at ``spinup_theta`` before the first stage, to reach the mobile steady state.
+    spinup_theta : float, optional
+        Shields number of the spin-up (default ``thetas[0]``); a larger one reaches a
+        developed transport layer sooner.
+    kick : float, [sqrt(g~ d)]
+        Before the spin-up, launch the grains of the bed's top 1.5 d at this speed
+        (:func:`kick_surface`; 0, the default: no kick).  For saltation, whose static bed is
+        not entrained near the threshold.
     stop_ratio : float
         Transport has ceased, and the protocol stops, once a stage's average transport rate Q
         falls below ``stop_ratio`` times the first stage's (0: run every stage).  Q, not the
@@ -144,8 +178,9 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
     ``-2 M_drift_sem`` means M was still decaying and the average overestimates the
     steady load; lengthen ``stage_duration`` then.
     """
-    thetas = validate_cessation(thetas, stage_duration, sample_every, spinup, stop_ratio)
+    thetas = validate_cessation(thetas, stage_duration, sample_every, spinup, stop_ratio, spinup_theta, kick)
     stages = []
+    spinup_wall = float("nan")
     folder = Path(checkpoint) if checkpoint is not None else None
     if folder is not None and (folder / "stages.nc").exists():
         with xr.open_dataset(folder / "stages.nc") as done:
@@ -155,10 +190,16 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
             raise ValueError(f"checkpoint {folder} holds stages {done.Theta.values.tolist()} that are not a "
                              f"prefix of thetas = {thetas.tolist()}")
         stages = [done.isel(Theta=[i]) for i in range(done.sizes["Theta"])]
+        spinup_wall = float(done.attrs.get("spinup_wall_time", np.nan))
         scene = Scene.load(folder / "scene.npz")
-    elif spinup > 0:
-        scene.set_theta(float(thetas[0]))
-        run(scene, spinup, sample_every=sample_every, progress=False)
+    else:
+        t_wall = time.perf_counter()
+        if kick > 0:
+            kick_surface(scene, kick)
+        if spinup > 0:
+            scene.set_theta(float(thetas[0] if spinup_theta is None else spinup_theta))
+            run(scene, spinup, sample_every=sample_every, progress=False)
+        spinup_wall = time.perf_counter() - t_wall
 
     bar = progress_bar(total=thetas.size, initial=len(stages), desc="cessation stages", disable=not progress)
     try:
@@ -171,7 +212,8 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
             if folder is not None:
                 folder.mkdir(parents=True, exist_ok=True)
                 scene.save(folder / "scene.npz")
-                write_netcdf(xr.concat(stages, dim="Theta"), folder / "stages.nc")
+                write_netcdf(xr.concat(stages, dim="Theta").assign_attrs(spinup_wall_time=spinup_wall),
+                             folder / "stages.nc")
     except KeyboardInterrupt:
         pass  # keep the finished stages
     finally:
@@ -184,6 +226,8 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
         "protocol": "cessation: Theta stepped down, each stage from the previous state (Pähtz & Durán 2018, "
                     "Sections 3.1.2 and 4.1)",
         "stage_duration": float(stage_duration), "sample_every": float(sample_every), "spinup": float(spinup),
+        "spinup_theta": float(thetas[0] if spinup_theta is None else spinup_theta), "kick": float(kick),
+        "spinup_wall_time": spinup_wall,
         "stop_ratio": float(stop_ratio), "relax_fluid": int(relax_fluid),
         "stages_requested": thetas.size, "stages_run": out.sizes["Theta"],
         "history": f"sedxr {__version__} dem.cessation",

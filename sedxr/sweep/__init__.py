@@ -88,7 +88,10 @@ the cessation protocol, for instance::
                   sections=("scene", "params", "cessation"))
 
 takes a config with ``[sweep] task = "dem.cessation"``, a ``[cessation]`` section (the
-arguments of :func:`sedxr.dem.cessation`) and a grid over s and Ga.
+arguments of :func:`sedxr.dem.cessation`) and a grid over s and Ga.  A task may keep
+checkpoints in :func:`checkpoint_folder` (``<archive>/.checkpoints/<run key>``, removed when
+the run is done): the cessation task does after every stage, so an interrupted sweep resumes
+its series at the last finished stage.
 
 Modules
 -------
@@ -114,9 +117,9 @@ from .driver import SweepReport, run
 from .errors import ArchiveError, ConfigError
 from .manifest import MANIFEST
 from .one_run import simulate, validate_simulate_config
-from .registry import Task, register_task
+from .registry import Task, checkpoint_folder, register_task
 from .tasks import dem_cessation_task, dem_run_task
 
 __all__ = ["run", "open_archive", "counts", "describe", "plan", "simulate", "load_config",
-           "validate_config", "validate_simulate_config", "register_task", "Task", "SweepReport",
+           "validate_config", "validate_simulate_config", "register_task", "Task", "checkpoint_folder", "SweepReport",
            "ConfigError", "ArchiveError", "MANIFEST", "dem_run_task", "dem_cessation_task"]

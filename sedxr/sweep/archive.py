@@ -24,6 +24,7 @@ from .errors import ArchiveError
 from .manifest import MANIFEST, Manifest, RunEntry, Status, now, require_manifest
 
 TMP = ".tmp"
+CHECKPOINTS = ".checkpoints"  # per-run checkpoint folders (sedxr.sweep.checkpoint_folder)
 _QUARANTINE = "quarantine"
 _LOCK = ".lock"
 

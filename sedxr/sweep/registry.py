@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import importlib
 import inspect
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
+from pathlib import Path
 
 from .errors import ConfigError
 
@@ -45,6 +48,33 @@ class Task:
 
 
 _REGISTRY: dict[str, Task] = {}
+
+_CHECKPOINT: ContextVar[Path | None] = ContextVar("sedxr_sweep_checkpoint", default=None)
+
+
+def checkpoint_folder() -> Path | None:
+    """The folder a task may keep checkpoints in, during a sweep run; ``None`` outside one.
+
+    It is ``<archive>/.checkpoints/<run key>``: the same for every attempt of the run, so a
+    task that resumes from what it finds there (``sedxr.dem.cessation(checkpoint=...)``
+    does) continues an interrupted run instead of starting it again.  The worker removes it
+    once the run's file is in the archive.  The folder is not created in advance.
+
+    Returns
+    -------
+    pathlib.Path or None
+    """
+    return _CHECKPOINT.get()
+
+
+@contextmanager
+def run_checkpoint(folder: Path) -> Iterator[None]:
+    """Within the block, :func:`checkpoint_folder` returns ``folder`` (the worker's side)."""
+    token = _CHECKPOINT.set(folder)
+    try:
+        yield
+    finally:
+        _CHECKPOINT.reset(token)
 
 
 def register_task(name: str, func: Callable, *, validate: Callable | None = None,

@@ -18,7 +18,7 @@ from ..dem.protocol import validate_cessation
 from ..dem.runner import window_count
 from .config import check_value, invalid, is_number
 from .errors import ConfigError
-from .registry import register_task
+from .registry import checkpoint_folder, register_task
 
 
 def _builders():
@@ -176,7 +176,8 @@ def _validate_dem_cessation(options: dict, grid_keys: tuple) -> dict:
             raise ConfigError(f"[cessation] start (a saved Scene, with its parameters) and [{section}] (a new "
                               "bed) exclude each other: remove one")
     out_scene, p = _validate_scene_params(options, grid_keys, provided=("Theta",))
-    known = {"thetas", "stage_duration", "sample_every", "spinup", "stop_ratio", "relax_fluid", "start"}
+    known = {"thetas", "stage_duration", "sample_every", "spinup", "spinup_theta", "kick", "stop_ratio",
+             "relax_fluid", "start"}
     for key in ces:
         if key not in known:
             raise ConfigError(f"[cessation] key {key!r} is not known: valid keys are {', '.join(sorted(known))}")
@@ -188,13 +189,18 @@ def _validate_dem_cessation(options: dict, grid_keys: tuple) -> dict:
            "sample_every": float(ces["sample_every"]), "spinup": float(ces.get("spinup", default["spinup"])),
            "stop_ratio": float(ces.get("stop_ratio", default["stop_ratio"])),
            "relax_fluid": ces.get("relax_fluid", default["relax_fluid"])}
+    for key in ("spinup_theta", "kick"):  # in the spec only when given: older archives keep their keys
+        if ces.get(key) is not None:
+            if not is_number(ces[key]):
+                raise invalid("[cessation]", key, ces[key], "values are numbers")
+            out[key] = float(ces[key])
     if not isinstance(out["relax_fluid"], bool):
         raise ConfigError(f"[cessation] relax_fluid = {out['relax_fluid']!r} must be true or false")
     if start is not None:
         out["start"] = _start_file(start, grid_keys)
     try:
         validate_cessation(out["thetas"], out["stage_duration"], out["sample_every"], out["spinup"],
-                           out["stop_ratio"])
+                           out["stop_ratio"], out.get("spinup_theta"), out.get("kick", 0.0))
     except ValueError as err:
         raise ConfigError(f"[cessation] {err}") from err
     extra = set(options) - {"scene", "params", "cessation"}
@@ -225,7 +231,9 @@ def dem_cessation_task(point: dict, options: dict, *, progress: bool = False) ->
     ``[cessation] start``, loaded from that saved Scene file (``Scene.save``; ``{s}`` and ``{Ga}``
     in the path take the grid point's values, e.g. ``"beds/s{s}_Ga{Ga}.npz"``), whose s and Ga
     must be the point's.  The result has the dimension ``Theta`` (and ``stage_time`` for the
-    decays).
+    decays).  Inside a sweep the protocol checkpoints every finished stage in
+    :func:`sedxr.sweep.checkpoint_folder`, so a rerun of an interrupted sweep continues the
+    series after its last finished stage.
     """
     ces = dict(options["cessation"])
     thetas = ces.pop("thetas")
@@ -244,7 +252,7 @@ def dem_cessation_task(point: dict, options: dict, *, progress: bool = False) ->
             if key in point and not math.isclose(getattr(scene, key), float(point[key]), rel_tol=1e-12):
                 raise ValueError(f"[cessation] start: {path} holds a scene at {key} = {getattr(scene, key)!r}, "
                                  f"the grid point has {key} = {point[key]!r}")
-    return dem.cessation(scene, thetas, progress=progress, **ces)
+    return dem.cessation(scene, thetas, progress=progress, checkpoint=checkpoint_folder(), **ces)
 
 
 register_task("dem.cessation", dem_cessation_task, validate=_validate_dem_cessation,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 import socket
 import time
 import traceback
@@ -16,10 +17,11 @@ import xarray as xr
 
 from .._numba import single_threaded
 from ..io import write_netcdf
-from .archive import TMP, file_problem, sha256_of
+from .archive import CHECKPOINTS, TMP, file_problem, sha256_of
 from .config import canonical
 from .errors import ArchiveError
 from .manifest import Status, now
+from .registry import run_checkpoint
 
 
 def _traceback_summary(exc: BaseException, limit: int = 12) -> list[str]:
@@ -65,7 +67,7 @@ def execute(func, spec: dict, key: str, archive: str, file: str) -> dict:
     final = Path(archive) / file
     tmp = Path(archive) / TMP / f"{final.stem}.{uuid.uuid4().hex}.nc"
     try:
-        with single_threaded():
+        with single_threaded(), run_checkpoint(Path(archive) / CHECKPOINTS / key):
             ds = func(dict(spec["point"]), json.loads(json.dumps(spec["options"])))
         ds = stamp(ds, spec, key)
         write_netcdf(ds, tmp)
@@ -84,6 +86,7 @@ def execute(func, spec: dict, key: str, archive: str, file: str) -> dict:
                 os.replace(tmp, final)
                 info["note"] = None
         info.update(status=Status.DONE, size=final.stat().st_size, sha256=sha256_of(final))
+        shutil.rmtree(Path(archive) / CHECKPOINTS / key, ignore_errors=True)  # the run is in the archive
     except Exception as exc:  # recorded in the manifest by the driver
         info.update(status=Status.FAILED, error={"type": type(exc).__name__, "message": str(exc),
                                                  "traceback": _traceback_summary(exc)})
