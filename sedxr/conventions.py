@@ -270,7 +270,32 @@ REGISTRY = _build(_ROWS + list(_error_bounds(_ROWS)))
 
 
 def attrs(name: str) -> dict[str, str]:
-    """Attributes (units, long_name, symbol) of a registered variable."""
+    """Attributes (units, long_name, symbol) of a registered variable.
+
+    Parameters
+    ----------
+    name : str
+        A name of :data:`REGISTRY` (``"theta_rt"``, ``"Ga"``, ``"rho_vx"``, ...).
+
+    Returns
+    -------
+    dict of str to str
+        ``units`` (CF), ``long_name`` and ``symbol``, and ``code_scale``
+        (:func:`scale_text`) for a variable in the engine's code units (:data:`CODE_SCALES`).
+        A new dict on every call: changing it leaves the registry as it is.
+
+    Raises
+    ------
+    KeyError
+        ``name`` is not registered.
+
+    Examples
+    --------
+    >>> attrs("theta_rt")
+    {'units': '1', 'long_name': 'rebound threshold Shields number', 'symbol': 'Θ_t^r'}
+    >>> attrs("Q")["code_scale"]
+    'rho_p d^1.5 g~^0.5'
+    """
     try:
         return REGISTRY[name].attrs()
     except KeyError:
@@ -278,7 +303,26 @@ def attrs(name: str) -> dict[str, str]:
 
 
 def stamp(obj: xr.Dataset) -> xr.Dataset:
-    """Set registry attributes on every registered variable and coordinate of ``obj`` (in place)."""
+    """Set registry attributes on every registered variable and coordinate of ``obj`` (in place).
+
+    Parameters
+    ----------
+    obj : xarray.Dataset
+        Modified in place: every variable or coordinate whose name is in :data:`REGISTRY`
+        gets the attributes of :func:`attrs` (replacing those keys, keeping any others);
+        other variables are left as they are.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``obj`` itself.
+
+    Examples
+    --------
+    >>> ds = stamp(xr.Dataset({"theta_rt": ("s", [0.08])}, coords={"s": [2.65]}))
+    >>> ds["theta_rt"].attrs["long_name"], ds["s"].attrs["units"]
+    ('rebound threshold Shields number', '1')
+    """
     for name in list(obj.variables):
         if isinstance(name, str) and name in REGISTRY:
             obj[name].attrs.update(REGISTRY[name].attrs())

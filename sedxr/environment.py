@@ -215,7 +215,30 @@ class Environment:
 
 
 def sutherland_viscosity(mu_ref, T_ref, S, T):
-    """Dynamic viscosity of a dilute gas by Sutherland's law, μ = μ_ref (T/T_ref)^(3/2) (T_ref+S)/(T+S)."""
+    """Dynamic viscosity of a dilute gas by Sutherland's law, μ = μ_ref (T/T_ref)^(3/2) (T_ref+S)/(T+S).
+
+    Parameters
+    ----------
+    mu_ref : float, [Pa s]
+        Dynamic viscosity at the reference temperature ``T_ref``.
+    T_ref : float, [K]
+        Reference temperature.
+    S : float, [K]
+        Sutherland constant of the gas (:data:`SUTHERLAND_CO2`, :data:`SUTHERLAND_N2` hold
+        ``(mu_ref, T_ref, S)`` of White 2006, Table 1-2).
+    T : float or array, [K]
+        Temperature (absolute, > 0).
+
+    Returns
+    -------
+    float or array, [Pa s]
+        The dynamic viscosity μ(T); ``mu_ref`` at ``T = T_ref``.
+
+    Examples
+    --------
+    >>> round(sutherland_viscosity(*SUTHERLAND_CO2, 210.0), 10)    # the Mars preset's CO2
+    1.05908e-05
+    """
     return mu_ref * (T / T_ref) ** 1.5 * (T_ref + S) / (T + S)
 
 

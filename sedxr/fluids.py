@@ -37,7 +37,24 @@ _TANAKA = (-3.983035, 301.797, 522528.9, 69.34881, 999.974950)  # a1 [°C], a2 [
 
 
 def water_viscosity_ratio(t):
-    """μ(t)/μ(20 °C) of liquid water at 0.1 MPa, Kestin et al. (1978), 0 <= t <= 40 °C."""
+    """μ(t)/μ(20 °C) of liquid water at 0.1 MPa, Kestin et al. (1978), 0 <= t <= 40 °C.
+
+    Parameters
+    ----------
+    t : float or array_like, [°C]
+        Temperature; the equation is valid for 0 <= t <= 40 °C (not checked here:
+        :meth:`FluidLaw.properties` checks it).
+
+    Returns
+    -------
+    numpy.float64 or ndarray, [1]
+        The ratio of the dynamic viscosities, of the shape of ``t``; exactly 1 at 20 °C.
+
+    Examples
+    --------
+    >>> round(float(water_viscosity_ratio(10.0)), 4), float(water_viscosity_ratio(20.0))
+    (1.3049, 1.0)
+    """
     t = np.asarray(t)
     x = 20.0 - t
     return 10.0 ** ((1.2378 * x - 1.303e-3 * x**2 + 3.06e-6 * x**3 + 2.55e-8 * x**4) / (96.0 + t))
@@ -51,7 +68,24 @@ def water_density(t):
 
 
 def water_density_ratio(t):
-    """ρ(t)/ρ(20 °C) of water, Tanaka et al. (2001)."""
+    """ρ(t)/ρ(20 °C) of water, Tanaka et al. (2001).
+
+    Parameters
+    ----------
+    t : float or array_like, [°C]
+        Temperature; the density equation is valid for 0 <= t <= 40 °C (not checked here).
+
+    Returns
+    -------
+    numpy.float64 or ndarray, [1]
+        The ratio of the densities of air-free water at 0.1 MPa, of the shape of ``t``;
+        1 at 20 °C.
+
+    Examples
+    --------
+    >>> round(float(water_density_ratio(4.0)), 5)    # the density maximum near 4 °C
+    1.00177
+    """
     return water_density(t) / water_density(20.0)
 
 

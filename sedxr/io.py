@@ -98,6 +98,38 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
 
     A symbolic link at ``path`` is written through (its target is replaced); a path that is
     not a regular file is refused (:func:`check_output_path`).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file to write; missing folders are created.
+    suffix : str, optional
+        Ending of the temporary file's name (for writers that choose the format by it);
+        default the suffix of ``path`` (``".nc"`` for ``run.nc``).
+
+    Yields
+    ------
+    Path
+        An empty temporary file ``.<name>.<random><suffix>`` in the folder of the file to be
+        replaced, with the usual permissions (0666 less the umask).  When the ``with``
+        block ends normally it is renamed to ``path``; when the block raises (also on
+        KeyboardInterrupt) it is removed, ``path`` is left as it was and the exception
+        propagates.
+
+    Raises
+    ------
+    OSError
+        Before the block runs, as :func:`check_output_path`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     target = Path(folder) / "out" / "notes.txt"
+    ...     with atomic_path(target) as tmp:
+    ...         n = tmp.write_text("done")
+    ...     print(target.read_text(), sorted(p.name for p in target.parent.iterdir()))
+    done ['notes.txt']
     """
     path = check_output_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

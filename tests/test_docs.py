@@ -19,7 +19,7 @@ def test_sphinx_build_has_no_warnings(tmp_path):
 
 # public functions of the API reference (113) whose numpydoc docstring leaves parameters
 # undocumented (PR01) or has no Examples section (EX01): the counts may only go down
-PR01_AT_MOST, EX01_AT_MOST = 46, 88
+PR01_AT_MOST, EX01_AT_MOST = 0, 52
 
 
 def test_docstring_coverage_does_not_regress():

@@ -77,6 +77,24 @@ def velocity_factor(ds) -> xr.DataArray:
 
     Taken from the coordinate ``s`` (not from ``attrs["velocity_to_paper_units"]``, which a
     combined sweep cannot keep per run).  For a dry scene (s = inf) it is 1, as in the engine.
+
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output (:func:`sedxr.dem.run`, or a combined sweep) with the density ratio
+        ``s`` [1] as a coordinate or variable; a :class:`MissingVariableError` names it when
+        it is absent.
+
+    Returns
+    -------
+    DataArray, dims of ``s``, [1]
+        Multiply a velocity in code units sqrt(g~ d) by it to get sqrt((s - 1) g d).
+
+    Examples
+    --------
+    >>> ds = xr.Dataset(coords={"s": [4.0, np.inf]})
+    >>> velocity_factor(ds).values.tolist()
+    [0.5, 1.0]
     """
     s = require(ds, "s", "the conversion to the paper's velocity unit sqrt((s-1) g d)")
     s = s.reset_coords(drop=True) if s.name not in s.dims else s

@@ -273,9 +273,70 @@ def intervals_along(x: xr.DataArray, y: xr.DataArray, dim: str, *, y_err=None, x
                     lower_limit=0.0, on_error="raise") -> xr.Dataset:
     """:func:`x0_intervals` along ``dim``, vectorised over the other dimensions (dask-parallelised).
 
-    Returns a Dataset with ``x0_lower``, ``x0_upper`` (and, with ``bootstrap``,
-    ``x0_boot_lower``, ``x0_boot_upper``) over the other dimensions and ``level``.
-    ``on_error="nan"`` gives NaN where no threshold can be extrapolated.
+    Every cell (one value of the other dimensions) is one line fit along ``dim``, with the
+    point selection and the fit of :func:`~sedxr.analysis.extrapolate_along`.
+
+    Parameters
+    ----------
+    x, y : DataArray, dims (dim, ...)
+        Paired data, broadcast against each other by dimension name, as in
+        :func:`~sedxr.analysis.extrapolate_along` (for sweeps ``x`` is typically the
+        coordinate ``M["Theta"]``).  The bounds get the units of ``x`` (its ``units``
+        attribute, "1" if none).
+    dim : str
+        Dimension along which each line is fitted (one chunk if dask-backed); it must be a
+        dimension of ``x``, ``y`` and of the errors given.
+    y_err, x_err : DataArray, optional
+        Standard uncertainties (> 0) of y and x, broadcast like ``x`` and ``y``.  The method
+        follows from them: Fieller's interval without ``x_err``, the profile likelihood
+        with it (the ``"auto"`` method of :func:`x0_intervals`).
+    x_min, x_max : float, optional
+        Use only points with ``x_min <= x < x_max`` (as in
+        :func:`~sedxr.analysis.extrapolate_to_zero`).
+    absolute_sigma : bool, optional
+        As in :func:`~sedxr.analysis.extrapolate_to_zero`: True, the covariance from the
+        errors alone; False, scaled by chi2/dof.  Default: True when an error is given.
+    levels : sequence of float in (0, 1)
+        Nominal confidence levels, the new dimension ``level`` (default
+        :data:`DEFAULT_LEVELS`, 68.27 % and 95 %).
+    bootstrap : int
+        Number of parametric-bootstrap resamples per cell for the check bounds (default 0:
+        none, and the ``x0_boot_*`` variables are left out).
+    seed : int
+        Seed of the bootstrap; every cell uses the same seed.
+    lower_limit : float or None
+        Physical lower limit of x0 that every interval is intersected with (default 0: a
+        threshold is positive); None: no limit.
+    on_error : {"raise", "nan"}
+        Where no threshold can be extrapolated (:class:`~sedxr.analysis.ExtrapolationError`):
+        raise (default), or give NaN bounds for that cell.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``x0_lower``, ``x0_upper`` (and, with ``bootstrap``, ``x0_boot_lower``,
+        ``x0_boot_upper``) over the other dimensions and ``level``, in the units of ``x``;
+        ``upper = inf`` where the set is unbounded above.  The method is in
+        ``attrs["interval_method"]``.
+
+    Raises
+    ------
+    ValueError, ExtrapolationError
+        As :func:`x0_intervals` (with ``on_error="raise"``), and for a ``dim`` missing from
+        an input or an unknown ``on_error``.
+
+    Examples
+    --------
+    Two lines along ``Theta`` with error bars of 0.1 on y; the exact lines vanish at 0.01
+    and 0.02:
+
+    >>> th = xr.DataArray([0.03, 0.04, 0.05, 0.06], dims="Theta")
+    >>> y = xr.concat([100 * (th - 0.01), 100 * (th - 0.02)], dim="series")
+    >>> iv = intervals_along(th, y, "Theta", y_err=xr.full_like(y, 0.1))
+    >>> iv.x0_lower.dims
+    ('series', 'level')
+    >>> iv.x0_lower.sel(level=0.95).round(4).values.tolist(), iv.x0_upper.sel(level=0.95).round(4).values.tolist()
+    ([0.0065, 0.0174], [0.013, 0.0222])
     """
     inputs, split = line_inputs(x, y, dim, y_err, x_err, on_error)
     levels = np.atleast_1d(np.asarray(levels, dtype=float))

@@ -140,6 +140,12 @@ def value_at(profile: xr.DataArray, z0) -> xr.DataArray:
     -----
     Hat-function weights ``w_k = max(0, 1 - |z_k - z0|/h)`` with the spacing ``h`` on the side
     of ``z0``: plain xarray arithmetic, so dask input stays lazy.
+
+    Examples
+    --------
+    >>> p = xr.DataArray([1.0, 3.0, 4.0], dims="z", coords={"z": [0.5, 1.5, 2.5]})
+    >>> float(value_at(p, 1.0)), float(value_at(p, 2.25)), float(value_at(p, 3.0))
+    (2.0, 3.75, nan)
     """
     z = _zgrid(profile, "value_at")
     zc = xr.DataArray(z.values, dims=Z_DIM, coords={Z_DIM: z.values})
@@ -328,6 +334,13 @@ def M_r(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     Returns
     -------
     DataArray ``M_r``, dims (...), [rho_p d]
+
+    Examples
+    --------
+    >>> z = np.arange(0.025, 5, 0.05)
+    >>> one = xr.DataArray(np.ones(z.size), dims="z", coords={"z": z})
+    >>> round(float(M_r(xr.Dataset({"rho": one}), z_r=2.0)), 12)
+    3.0
     """
     rho = require(ds, "rho", "M_r (paper Section 2.2.4)")
     return stamp(layer_integral(rho, _zr(ds, z_r)), "M_r")
@@ -403,9 +416,28 @@ def layer_average(ds: xr.Dataset, field, *, z_r=None, mass_weighted: bool | None
 def Q_r(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     """Transport rate above the bed surface, ``Q_r = int_{z_r}^inf rho <v_x> dz`` (Section 2.2.4).
 
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with ``rho_vx`` on ``z`` and the coordinate ``s`` (and what
+        :func:`bed_surface` needs unless ``z_r`` is given).
+    z_r : DataArray or float, optional, [d]
+        Bed surface, broadcast against the profiles by dimension name; computed by
+        :func:`bed_surface` when None (default).
+
     Returns
     -------
     DataArray ``Q_r_star``, dims (...), [rho_p d sqrt((s-1) g d)]
+
+    Examples
+    --------
+    Uniform profiles ``rho = 1``, ``rho <v_x> = 2`` (code units) up to z = 5 d, at s = 4:
+
+    >>> z = np.arange(0.025, 5, 0.05)
+    >>> one = xr.DataArray(np.ones(z.size), dims="z", coords={"z": z})
+    >>> ds = xr.Dataset({"rho_vx": 2 * one}, coords={"s": 4.0})
+    >>> round(float(Q_r(ds, z_r=2.0)), 12)
+    3.0
     """
     mvx = require(ds, "rho_vx", "Q_r (paper Section 2.2.4)")
     return stamp(layer_integral(mvx, _zr(ds, z_r)) * velocity_factor(ds), "Q_r_star")
@@ -590,10 +622,24 @@ def load(ds: xr.Dataset, *, source: str = "auto", ceased="auto", dim: str = "The
 def friction_profile(ds: xr.Dataset) -> xr.DataArray:
     """Friction coefficient profile ``mu(z) = -P_zx/P_zz`` (paper Section 3.2.1).
 
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with the kinetic and contact stresses ``Pt_zx``, ``Pt_zz``,
+        ``Pc_zx``, ``Pc_zz`` on ``z``.
+
     Returns
     -------
     DataArray ``mu``, dims (z, ...), [1]
         NaN where ``P_zz = 0``.  ``P = P^t + P^c`` (eq. (3a)).
+
+    Examples
+    --------
+    >>> ds = xr.Dataset({"Pt_zx": ("z", [-0.25, -0.5, 0.0]), "Pc_zx": ("z", [-0.25, 0.0, 0.0]),
+    ...                  "Pt_zz": ("z", [0.5, 0.5, 0.0]), "Pc_zz": ("z", [0.5, 0.0, 0.0])},
+    ...                 coords={"z": [0.5, 1.5, 2.5]})
+    >>> friction_profile(ds).values.tolist()
+    [0.5, 1.0, nan]
     """
     purpose = "the friction coefficient mu = -P_zx/P_zz"
     pzx = _total_stress(ds, "zx", purpose)
@@ -619,6 +665,14 @@ def mu_b(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     -----
     Both stresses are interpolated linearly to z_r and then divided (interpolating the ratio
     would weight a noisy ratio).  The paper finds mu_b near 0.63 (mu_b^o of eq. (7f)).
+
+    Examples
+    --------
+    >>> ds = xr.Dataset({"Pt_zx": ("z", [-0.3, -0.1, 0.0]), "Pc_zx": ("z", [-0.3, 0.0, 0.0]),
+    ...                  "Pt_zz": ("z", [0.2, 0.2, 0.0]), "Pc_zz": ("z", [0.8, 0.0, 0.0])},
+    ...                 coords={"z": [0.5, 1.5, 2.5]})
+    >>> round(float(mu_b(ds, z_r=1.0)), 12)    # -(-0.35)/0.6, both stresses at z = 1 d
+    0.583333333333
     """
     purpose = "the bed friction coefficient mu_b = -P_zx/P_zz at z_r"
     zr = _zr(ds, z_r)
@@ -630,10 +684,32 @@ def mu_b(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
 def mu_bar(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     """Transport-layer average of ``mu = -P_zx/P_zz``, the mu-bar of paper eq. (9) and Fig. S3a.
 
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with ``rho`` and the stresses ``Pt_zx``, ``Pt_zz``, ``Pc_zx``,
+        ``Pc_zz`` on ``z`` (and what :func:`bed_surface` needs unless ``z_r`` is given).
+    z_r : DataArray or float, optional, [d]
+        Bed surface, broadcast against the profiles by dimension name; computed by
+        :func:`bed_surface` when None (default).
+
     Returns
     -------
     DataArray ``mu_bar``, dims (...), [1]
         Bins with ``P_zz = 0`` (no grains) contribute nothing.
+
+    Notes
+    -----
+    The average of eq. (6) with ``A = mu``: ``(1/M_r) int_{z_r}^inf rho mu dz``.
+
+    Examples
+    --------
+    >>> z = np.arange(0.025, 5, 0.05)
+    >>> one = xr.DataArray(np.ones(z.size), dims="z", coords={"z": z})
+    >>> ds = xr.Dataset({"rho": one, "Pt_zx": -0.25 * one, "Pc_zx": -0.25 * one,
+    ...                  "Pt_zz": 0.5 * one, "Pc_zz": 0.5 * one})
+    >>> round(float(mu_bar(ds, z_r=2.0)), 12)
+    0.5
     """
     mu = friction_profile(ds).fillna(0.0)
     return stamp(layer_average(ds, mu, z_r=z_r, mass_weighted=False), "mu_bar")
@@ -642,9 +718,26 @@ def mu_bar(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
 def zbar(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     """Transport-layer average height ``zbar = (1/M_r) int_{z_r}^inf rho z dz`` (eq. (6) with A = z).
 
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with ``rho`` on ``z`` (and what :func:`bed_surface` needs unless
+        ``z_r`` is given).
+    z_r : DataArray or float, optional, [d]
+        Bed surface, broadcast against the profiles by dimension name; computed by
+        :func:`bed_surface` when None (default).
+
     Returns
     -------
     DataArray ``zbar``, dims (...), [d]
+        Computed as ``z_r + Z`` (see :func:`Z`).
+
+    Examples
+    --------
+    >>> z = np.arange(0.025, 5, 0.05)
+    >>> one = xr.DataArray(np.ones(z.size), dims="z", coords={"z": z})
+    >>> round(float(zbar(xr.Dataset({"rho": one}), z_r=2.0)), 12)
+    3.5
     """
     zr = _zr(ds, z_r)
     return stamp(zr + Z(ds, z_r=zr), "zbar")
@@ -652,6 +745,15 @@ def zbar(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
 
 def Z(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     """Characteristic transport-layer thickness ``Z = (zbar - z_r)/d`` (paper Section 3.2).
+
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with ``rho`` on ``z`` (and what :func:`bed_surface` needs unless
+        ``z_r`` is given).
+    z_r : DataArray or float, optional, [d]
+        Bed surface, broadcast against the profiles by dimension name; computed by
+        :func:`bed_surface` when None (default).
 
     Returns
     -------
@@ -662,6 +764,15 @@ def Z(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     Computed as ``int_{z_r}^inf rho (z - z_r) dz / M_r``, which avoids the cancellation of
     ``zbar - z_r`` for thin bedload layers.  Eq. (11) shows Z equals ``mean(P_zz/rho)/(g~ d)``
     in steady state (see ``Z_P`` of :func:`transport_layer`).
+
+    Examples
+    --------
+    A uniform density from z_r = 2 d to the top of the grid at 5 d: Z = (5 - 2)/2.
+
+    >>> z = np.arange(0.025, 5, 0.05)
+    >>> one = xr.DataArray(np.ones(z.size), dims="z", coords={"z": z})
+    >>> round(float(Z(xr.Dataset({"rho": one}), z_r=2.0)), 12)
+    1.5
     """
     rho = require(ds, "rho", "the transport-layer thickness Z")
     zr = _zr(ds, z_r)
@@ -681,10 +792,26 @@ def _per_mass_integral(ds, names, zr, purpose):
 def Zc(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     """Contact contribution to Z, ``Z_c = mean(P^c_zz/rho)/(g~ d)`` (paper eq. (11)).
 
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with ``rho`` and ``Pc_zz`` on ``z`` (and what :func:`bed_surface`
+        needs unless ``z_r`` is given).
+    z_r : DataArray or float, optional, [d]
+        Bed surface, broadcast against the profiles by dimension name; computed by
+        :func:`bed_surface` when None (default).
+
     Returns
     -------
     DataArray ``Zc``, dims (...), [1]
         In code units ``P^c_zz/rho`` is in g~ d, so ``Z_c = int_{z_r} P^c_zz dz / M_r``.
+
+    Examples
+    --------
+    >>> z = np.arange(0.025, 5, 0.05)
+    >>> one = xr.DataArray(np.ones(z.size), dims="z", coords={"z": z})
+    >>> round(float(Zc(xr.Dataset({"rho": one, "Pc_zz": 0.6 * one}), z_r=2.0)), 12)
+    0.6
     """
     zr = _zr(ds, z_r)
     return stamp(_per_mass_integral(ds, ["Pc_zz"], zr, "Z_c (paper eq. 11)"), "Zc", long_name=_ZC_LONG)
@@ -693,10 +820,28 @@ def Zc(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
 def S(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     """Relative contribution of particle hops to Z, ``S = (Z - Z_c)/Z`` (paper eq. (18)).
 
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with ``rho`` and ``Pc_zz`` on ``z`` (and what :func:`bed_surface`
+        needs unless ``z_r`` is given).
+    z_r : DataArray or float, optional, [d]
+        Bed surface, broadcast against the profiles by dimension name; computed by
+        :func:`bed_surface` when None (default).
+
     Returns
     -------
     DataArray ``S``, dims (...), [1]
         S near 1: saltation; small S: bedload (the model's regime criterion S >= 0.9).
+
+    Examples
+    --------
+    With Z = 1.5 and Z_c = 0.6 (the profiles of the examples of :func:`Z` and :func:`Zc`):
+
+    >>> z = np.arange(0.025, 5, 0.05)
+    >>> one = xr.DataArray(np.ones(z.size), dims="z", coords={"z": z})
+    >>> round(float(S(xr.Dataset({"rho": one, "Pc_zz": 0.6 * one}), z_r=2.0)), 12)
+    0.6
     """
     zr = _zr(ds, z_r)
     z = Z(ds, z_r=zr)
@@ -706,9 +851,28 @@ def S(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
 def Vx(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     """``V_x = vbar_x / sqrt((s-1) g d)``: transport-layer average of ``<v_x>`` (Section 3.2).
 
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with ``rho`` and ``rho_vx`` on ``z`` and the coordinate ``s`` (and
+        what :func:`bed_surface` needs unless ``z_r`` is given).
+    z_r : DataArray or float, optional, [d]
+        Bed surface, broadcast against the profiles by dimension name; computed by
+        :func:`bed_surface` when None (default).
+
     Returns
     -------
     DataArray ``Vx``, dims (...), [sqrt((s-1) g d)]
+
+    Examples
+    --------
+    ``<v_x> = 2 sqrt(g~ d)`` everywhere at s = 4, that is 2/sqrt(4) in sqrt((s-1) g d):
+
+    >>> z = np.arange(0.025, 5, 0.05)
+    >>> one = xr.DataArray(np.ones(z.size), dims="z", coords={"z": z})
+    >>> ds = xr.Dataset({"rho": one, "rho_vx": 2 * one}, coords={"s": 4.0})
+    >>> round(float(Vx(ds, z_r=2.0)), 12)
+    1.0
     """
     return stamp(layer_average(ds, "rho_vx", z_r=z_r) * velocity_factor(ds), "Vx")
 
@@ -716,9 +880,27 @@ def Vx(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
 def Vz(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     """``V_z = sqrt(mean v_z^2) / sqrt((s-1) g d)`` (Section 3.2).
 
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with ``rho`` and ``rho_vzvz`` (``rho <v_z^2>``) on ``z`` and the
+        coordinate ``s`` (and what :func:`bed_surface` needs unless ``z_r`` is given).
+    z_r : DataArray or float, optional, [d]
+        Bed surface, broadcast against the profiles by dimension name; computed by
+        :func:`bed_surface` when None (default).
+
     Returns
     -------
     DataArray ``Vz``, dims (...), [sqrt((s-1) g d)]
+        The square root of the layer average (eq. (6)) of ``<v_z^2>``.
+
+    Examples
+    --------
+    >>> z = np.arange(0.025, 5, 0.05)
+    >>> one = xr.DataArray(np.ones(z.size), dims="z", coords={"z": z})
+    >>> ds = xr.Dataset({"rho": one, "rho_vzvz": 4 * one}, coords={"s": 4.0})
+    >>> round(float(Vz(ds, z_r=2.0)), 12)
+    1.0
     """
     vz_rms: xr.DataArray = np.sqrt(layer_average(ds, "rho_vzvz", z_r=z_r))  # type: ignore[assignment]  # a ufunc keeps the DataArray
     return stamp(vz_rms * velocity_factor(ds), "Vz")
@@ -726,6 +908,15 @@ def Vz(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
 
 def Ux(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     """``U_x = ubar_x / sqrt((s-1) g d)``: the fluid velocity averaged over the transport layer.
+
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with ``rho`` and the fluid velocity ``ux`` on ``z`` and the coordinate
+        ``s`` (and what :func:`bed_surface` needs unless ``z_r`` is given).
+    z_r : DataArray or float, optional, [d]
+        Bed surface, broadcast against the profiles by dimension name; computed by
+        :func:`bed_surface` when None (default).
 
     Returns
     -------
@@ -735,6 +926,14 @@ def Ux(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     -----
     ``ubar_x = (1/M_r) int_{z_r}^inf rho u_x dz`` (eq. (6) with A = u_x, the fluid velocity at
     the grains' heights), as used in eqs (7a), (7d), (7e).
+
+    Examples
+    --------
+    >>> z = np.arange(0.025, 5, 0.05)
+    >>> one = xr.DataArray(np.ones(z.size), dims="z", coords={"z": z})
+    >>> ds = xr.Dataset({"rho": one, "ux": 3 * one}, coords={"s": 4.0})
+    >>> round(float(Ux(ds, z_r=2.0)), 12)
+    1.5
     """
     ux = require(ds, "ux", "the transport-layer fluid velocity U_x")
     return stamp(layer_average(ds, ux, z_r=z_r, mass_weighted=False) * velocity_factor(ds), "Ux")

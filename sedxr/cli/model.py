@@ -14,7 +14,34 @@ __all__ = ["add_commands", "format_table"]
 
 
 def format_table(ds: xr.Dataset, columns) -> str:
-    """Fixed-width text table of the given (name, header, format) columns over all points of ``ds``."""
+    """Fixed-width text table of the given (name, header, format) columns over all points of ``ds``.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Model output (:func:`sedxr.rebound_threshold` and the like) with the variable
+        ``theta_rt``: one row per point of the dimensions of ``theta_rt`` (one row if it is
+        a scalar).  Every column's name must be a variable or coordinate of ``ds``.
+    columns : sequence of (str, str, str)
+        ``(name, header, format)`` per column, left to right: the variable, the header text
+        and a :meth:`str.format` pattern for one value (``"{:d}"`` needs integers), as in
+        ``MODEL_COLUMNS`` and ``DIMENSIONAL_COLUMNS``.
+
+    Returns
+    -------
+    str
+        The header, a rule of dashes and one line per point; columns right-aligned and
+        separated by two spaces.
+
+    Examples
+    --------
+    >>> ds = xr.Dataset({"theta_rt": ("s", [0.0791, 0.0107])}, coords={"s": [2.65, 2000.0]})
+    >>> print(format_table(ds, [("s", "s", "{:g}"), ("theta_rt", "Theta_t^r", "{:.3g}")]))
+       s  Theta_t^r
+    ----  ---------
+    2.65     0.0791
+    2000     0.0107
+    """
     flat = ds.reset_coords()[[c[0] for c in columns if c[0] in ds.variables]]
     flat = flat.stack(point=list(ds["theta_rt"].dims)) if ds["theta_rt"].dims else flat.expand_dims("point")
     rows = [[h for _, h, _ in columns]]

@@ -539,7 +539,22 @@ def comparison_table(*, drag="natural", c_coh=0.0, params=None, include_mpm=True
 
 
 def format_comparison_table(table: xr.Dataset) -> str:
-    """Fixed-width text of :func:`comparison_table`, with the role of each set below it."""
+    """Fixed-width text of :func:`comparison_table`, with the role of each set below it.
+
+    Parameters
+    ----------
+    table : xarray.Dataset, dims (set,)
+        The output of :func:`comparison_table` (its variables ``count``, ``median_ratio``,
+        ``log10_ratio_std``, ``ratio_p16``, ``ratio_p84``, ``theta_measured_median``,
+        ``theta_measured_std``, ``theta_predicted_median``, ``role`` and the attributes
+        ``drag_law``, ``Cd_inf``, ``drag_exponent_m``, ``c_coh``, ``left_out``).
+
+    Returns
+    -------
+    str
+        One line per set (non-finite values as ``-``), then the model, the definition of the
+        ratio statistics, the role of every set and the rows left out.
+    """
     cols = [("set", "set", "{}"), ("count", "n", "{:d}"), ("median_ratio", "median", "{:.3f}"),
             ("log10_ratio_std", "std log10", "{:.3f}"), ("ratio_p16", "p16", "{:.3f}"),
             ("ratio_p84", "p84", "{:.3f}"), ("theta_measured_median", "Theta_meas(median)", "{:.4g}"),

@@ -50,6 +50,28 @@ def terminal_velocity(s: float, Ga: float, dp: float = 1.0) -> float:
     The drag balance (3/4) C_d W² = 1 in units of sqrt((s-1) g d_p) is eq. (7a) with
     μ_b = 1, C_d∞ = 0.5, m = 2, at the grain's Galileo number Ga d_p^(3/2); the result
     is scaled by sqrt(d_p) and converted to code units with sqrt(s).
+
+    Parameters
+    ----------
+    s : float, [1]
+        Density ratio ρ_p/ρ_f, finite and > 1 (not checked here).  The code velocity unit
+        sqrt(g~ d), g~ = (1 - 1/s) g, is sqrt((s-1) g d)/sqrt(s).
+    Ga : float, [1]
+        Galileo number sqrt((s-1) g d³)/ν of the code length unit d, > 0 (as
+        ``Scene(..., Ga=)``).
+    dp : float, [d]
+        Grain diameter in units of d (default 1).
+
+    Returns
+    -------
+    float, [sqrt(g~ d)]
+        The settling speed (positive), without added mass: the terminal speed does not
+        depend on it.
+
+    Examples
+    --------
+    >>> round(terminal_velocity(2.65, 20.0), 4), round(terminal_velocity(2.65, 20.0, dp=0.8), 4)
+    (0.8432, 0.6273)
     """
     W: float = camenen_slip_velocity(Ga * dp**1.5, 1.0, 0.5, 2.0)
     return W * math.sqrt(dp * s)

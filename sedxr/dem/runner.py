@@ -142,6 +142,11 @@ def run(scene: Scene, duration: float, *, sample_every: float, sample_interval: 
     checkpoint : path, optional
         Save the scene there (atomically) every ``checkpoint_every`` windows, at the end and
         when interrupted; ``Scene.load(checkpoint)`` resumes bit for bit.
+    checkpoint_every : int
+        Number of sampling windows between the saves of ``checkpoint`` and ``output``
+        during the run, an integer >= 1 (default 1: after every window); the saves at the
+        end and on an interruption happen regardless.  Without ``checkpoint`` and
+        ``output`` it is only checked.
     output : path, optional
         Write the Dataset there (NetCDF, atomically) at every checkpoint and at the end.
 

@@ -577,6 +577,29 @@ def binary_collision(d1=1.0, d2=1.0, normal_speed=1.0, tangential_speed=0.0, *, 
     centres after travelling the ``gap``; their relative velocity has the normal component
     ``normal_speed`` (closing) and the tangential component ``tangential_speed`` (along z),
     split so that the centre of mass is at rest.
+
+    Parameters
+    ----------
+    d1, d2 : float, [d]
+        Diameters of the left and the right grain, > 0 (default 1).
+    normal_speed : float, [sqrt(g~ d)]
+        Closing speed along the line of centres (x), > 0 (default 1).
+    tangential_speed : float, [sqrt(g~ d)]
+        Relative velocity of the right grain with respect to the left one along z
+        (default 0; either sign).
+    spin1, spin2 : float, [sqrt(g~/d)]
+        Initial spins of the left and the right grain about y (default 0).
+    gap : float, [d]
+        Distance the grains close before they touch (default 0.02): their centres start
+        ``0.5 (d1 + d2) + gap`` apart in x and touch at the time ``gap/normal_speed``.
+    params : Params, optional
+        Contact and numerical parameters (default ``Params()``, the paper's).
+
+    Returns
+    -------
+    Scene
+        Named ``"binary_collision"``; periodic length ``4 (d1 + d2) + 10``, the contact at
+        height 10 d.
     """
     for name, value in (("d1", d1), ("d2", d2), ("normal_speed", normal_speed)):
         if not (math.isfinite(value) and value > 0):
@@ -599,6 +622,27 @@ def settling_grain(s, Ga, *, d=1.0, height=50.0, params=None, added_mass=True) -
     """One grain released from rest in still fluid: gravity, buoyancy, drag, added mass.
 
     No contact search, no fluid column, no wall (the grain starts ``height`` above z = 0).
+
+    Parameters
+    ----------
+    s : float, [1]
+        Density ratio ρ_p/ρ_f in (1, inf] (buoyancy and drag need s > 1).
+    Ga : float, [1]
+        Galileo number sqrt((s-1) g d³)/ν of the length unit d, finite and > 0.
+    d : float, [d]
+        Diameter of the grain (default 1).
+    height : float, [d]
+        Initial height of its centre (default 50); it falls freely below z = 0.
+    params : Params, optional
+        Contact and numerical parameters (default ``Params()``, the paper's).
+    added_mass : bool
+        Include the added mass of the surrounding fluid (default True).
+
+    Returns
+    -------
+    Scene
+        Named ``"settling_grain"``, the grain at rest; its terminal speed is
+        :func:`~sedxr.dem.terminal_velocity`.
     """
     # the sampling grid only needs to exist: profiles of one falling grain mean little
     return Scene([0.0], [height], [d], length=10.0, s=s, Ga=Ga, contacts=False, gravity=True,
@@ -630,6 +674,33 @@ def fluid_column(s, Ga, Theta, *, height=100.0, rough=False, length=20.0, seed=0
 
     No free grains, so no contact search and no grain integration.  The column starts from
     the steady particle-free profile; over a rough bed it is relaxed to steady state.
+
+    Parameters
+    ----------
+    s : float, [1]
+        Density ratio ρ_p/ρ_f in (1, inf] (``rho_f = 1/s`` in code units).
+    Ga : float, [1]
+        Galileo number sqrt((s-1) g d³)/ν, finite and > 0 (it sets the viscosity).
+    Theta : float, [1]
+        Shields number of the shear stress imposed at the top of the column, >= 0.
+    height : float, [d]
+        Height of the column, its imposed-stress top (default 100).  The sampled profiles
+        cover the lowest ``min(10, height)`` d.
+    rough : bool
+        False (default): a smooth wall at z = 0; True: one row of glued grains on the wall,
+        diameters uniform in [0.8, 1.2] d, spaced evenly over ``length``.
+    length : float, [d]
+        Periodic length in x (default 20).
+    seed : int
+        Seed of the generator that draws the glued grains' diameters (used only with
+        ``rough``; default 0).
+    params : Params, optional
+        Contact and numerical parameters (default ``Params()``, the paper's).
+
+    Returns
+    -------
+    Scene
+        Named ``"fluid_column"``.
     """
     if rough:
         x, z, d = _glued_layer(length, np.random.default_rng(seed))
@@ -658,14 +729,34 @@ def sediment_bed(s, Ga, Theta, length=100.0, layers=10, seed=0, *, params=None, 
     s, Ga, Theta : float
         Density ratio, Galileo number, Shields number.
     length : float, [d]
+        Periodic length in x (default 100), at least three contact cells of the largest
+        grain, ``3 (1.2 + params.skin)``.
     layers : int
-        Number of rows including the glued one (the paper: > 10).
+        Number of rows including the glued one, >= 2 (default 10; the paper: > 10).
     seed : int
+        Seed of the generator that draws the diameters and the jitter of the initial
+        lattice (default 0).
+    params : Params, optional
+        Contact and numerical parameters of the bed (default ``Params()``, the paper's);
+        the settling uses them with the restitution coefficient ``e`` set to 0.1.
     fluid : bool
         False gives a dry bed (contacts and gravity only).
     sample_height : float, [d], optional
         Top of the uniform grid; default bed top + 20 d for s < 100, + 60 d above
         (saltation reaches higher).
+    column_height : float, [d], optional
+        Top of the fluid column (the imposed-stress boundary), >= ``sample_height``;
+        default ``sample_height + 50`` (as :class:`Scene`).
+    settle_time : float, [sqrt(d/g~)]
+        Longest duration of the dry settling (default 40), run in chunks of about one time
+        unit; it ends earlier, after more than 5 time units, once the mean squared grain
+        speed is below 1e-6 g~ d.
+
+    Returns
+    -------
+    Scene
+        Named ``"sediment_bed"``, grains at rest, with ``bed_top`` set (the height where
+        the volume fraction falls to half its bulk value).
     """
     if not (isinstance(layers, (int, np.integer)) and layers >= 2):
         raise _bad("layers", layers, "integer >= 2")

@@ -34,7 +34,28 @@ FIG6_S = (1.1, 2.65, 10.0, 100.0, 1e3, 1e4, 1e5, 1e6)
 def general_threshold_diagram_data(s=FIG6_S, n=400, sqrt_s_Ga=(1e-1, 1e6), **model_kwargs) -> xr.Dataset:
     """Data of Figure 6: Θ_t^r on a grid of (s, sqrt(s) Ga) for cohesionless natural grains.
 
-    Returns the model Dataset with dims (s, sqrt_s_Ga) and Ga as a 2-D coordinate.
+    One curve per density ratio, solved by :func:`sedxr.rebound_threshold` on a log-spaced
+    grid of sqrt(s) Ga (so that Ga differs from curve to curve).
+
+    Parameters
+    ----------
+    s : sequence of float, [1]
+        Density ratios of the curves, each in (1, 1e50] (default ``FIG6_S``, the paper's
+        1.1 to 1e6).
+    n : int
+        Number of values of sqrt(s) Ga, log-spaced over ``sqrt_s_Ga`` (default 400).
+    sqrt_s_Ga : (float, float), [1]
+        Range of the Stokes-like number sqrt(s) Ga (default 0.1 to 1e6, as Figure 6);
+        Ga = sqrt_s_Ga/sqrt(s) on every curve.
+    **model_kwargs
+        Passed to :func:`sedxr.rebound_threshold` (``drag``, ``c_coh``, ``C``, ``params``,
+        ...); default: cohesionless natural grains.
+
+    Returns
+    -------
+    xarray.Dataset
+        The model Dataset of :func:`sedxr.rebound_threshold` with dims (s, sqrt_s_Ga) and
+        Ga as a 2-D coordinate.
     """
     from ..threshold import rebound_threshold
 
@@ -50,7 +71,23 @@ def general_threshold_diagram_data(s=FIG6_S, n=400, sqrt_s_Ga=(1e-1, 1e6), **mod
 
 
 def general_threshold_diagram(ds: xr.Dataset | None = None, ax=None, cmap="viridis"):
-    """Figure 6: Θ_t^r against sqrt(s) Ga for several s, line colour by S (eq. 18)."""
+    """Figure 6: Θ_t^r against sqrt(s) Ga for several s, line colour by S (eq. 18).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset, optional
+        :func:`general_threshold_diagram_data` (computed with its defaults if not given):
+        ``theta_rt`` and ``S`` on (s, sqrt_s_Ga).
+    ax : matplotlib Axes, optional
+        Axes to draw on; a new 7 x 5 inch figure if not given.
+    cmap : str or matplotlib Colormap
+        Colour map of S over [0, 1], with a colour bar (default ``"viridis"``).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The Axes drawn on.
+    """
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
     from matplotlib.colors import Normalize
@@ -146,6 +183,8 @@ def validation_diagram_data(Ga=(0.1, 3e5), n=300, *, s_water=2.65, c_coh=COHESIV
     ----------
     Ga : (float, float)
         Range of the Galileo number of the curves (log-spaced, ``n`` points).
+    n : int
+        Number of Galileo numbers per curve (default 300).
     s_water : float, [1]
         Density ratio of the water curves (quartz in water, 2.65 as in the paper).
     c_coh : float, [1]
@@ -324,8 +363,12 @@ def minimum_threshold_diagram_data(s=FIG7_S, Ga=(1e-1, 1e6), n=400, s_min=(1.1, 
         Density ratios of the curves.
     Ga : (float, float)
         Range of the Galileo number (log-spaced, ``n`` points) for curves and minima.
+    n : int
+        Number of Galileo numbers (default 400).
     s_min : (float, float)
         Range of s of the inset (log-spaced, ``n_min`` values).
+    n_min : int
+        Number of density ratios of the inset (default 60).
     **model_kwargs
         Passed to :func:`sedxr.rebound_threshold` (default: cohesionless natural grains).
 
@@ -393,6 +436,9 @@ def minimum_threshold_diagram(ds: xr.Dataset | None = None, ax=None, cmap="plasm
         :func:`minimum_threshold_diagram_data` (computed if not given).
     ax : pair of matplotlib Axes, optional
         Panels (a) and (b); a new 1x2 figure if not given.
+    cmap : str or matplotlib Colormap
+        Colour map of the curves, one colour per s from its lower 85 % (default
+        ``"plasma"``).
 
     Returns
     -------
@@ -454,6 +500,8 @@ def planetary_threshold_data(d=(1e-5, 1e-2), n=120, presets=PLANETARY_PRESETS, c
     ----------
     d : (float, float), [m]
         Range of grain diameters (log-spaced, ``n`` values).
+    n : int
+        Number of grain diameters (default 120).
     presets : sequence of str
         Names of :data:`sedxr.environment.PRESETS`.
     c_coh : float, [1]
@@ -568,6 +616,10 @@ def measured_vs_predicted(points: xr.Dataset | None = None, ax=None, **compare_k
         :func:`sedxr.compare.comparison_points` (computed with
         ``compare_kwargs``, e.g. ``drag``, ``c_coh``, if not given).
     ax : matplotlib Axes, optional
+    **compare_kwargs
+        Keyword arguments of :func:`sedxr.compare.comparison_points` (``drag``,
+        ``c_coh``, ``params``, ``include_mpm``, ``mpm_theta_max``, ``surface_energy``,
+        ``young_modulus``), used only when ``points`` is not given.
 
     Returns
     -------

@@ -226,6 +226,35 @@ def dem_cessation_task(point: dict, options: dict, *, progress: bool = False) ->
     in the path take the grid point's values, e.g. ``"beds/s{s}_Ga{Ga}.npz"``), whose s and Ga
     must be the point's.  The result has the dimension ``Theta`` (and ``stage_time`` for the
     decays).
+
+    Parameters
+    ----------
+    point : dict
+        Grid values (``Theta`` is not a grid key of this task).  Without ``start`` they are
+        passed to the builder as keyword arguments (e.g. s, Ga); with ``start`` they fill the
+        path's placeholders, and the loaded scene's ``s`` and ``Ga`` must equal the point's
+        (relative tolerance 1e-12).
+    options : dict
+        Normalised ``scene``, ``params`` and ``cessation`` sections (see the module docs):
+        ``cessation`` holds ``thetas``, ``stage_duration``, ``sample_every``, ``spinup``,
+        ``stop_ratio``, ``relax_fluid`` and optionally ``start``; all but ``thetas`` and
+        ``start`` are passed to :func:`sedxr.dem.cessation`.  ``scene`` (the builder,
+        ``sediment_bed`` by default, and its arguments) and ``params`` (fields of
+        :class:`sedxr.dem.Params`) are used only without ``start``.
+    progress : bool
+        Show the protocol's progress bar over the stages (off inside sweeps).
+
+    Returns
+    -------
+    xarray.Dataset
+        The output of :func:`sedxr.dem.cessation`.
+
+    Raises
+    ------
+    FileNotFoundError
+        The ``start`` file of the point does not exist.
+    ValueError
+        The ``start`` scene's s or Ga differs from the point's.
     """
     ces = dict(options["cessation"])
     thetas = ces.pop("thetas")

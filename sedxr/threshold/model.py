@@ -100,7 +100,29 @@ class ModelParameters:
 
 
 def drag_coefficients(drag: Drag) -> tuple[float, float]:
-    """(C_d∞, m) of the Camenen drag law from ``"natural"``, ``"sphere"`` or a pair."""
+    """(C_d∞, m) of the Camenen drag law from ``"natural"``, ``"sphere"`` or a pair.
+
+    Parameters
+    ----------
+    drag : {"natural", "sphere"} or (Cd_inf, m)
+        A name of :data:`DRAG_LAWS` (natural grains: (1, 1.5); spheres: (0.5, 2)) or a pair
+        of finite positive numbers: C_d∞ and the exponent m of the drag law.
+
+    Returns
+    -------
+    (float, float)
+        C_d∞ and m.
+
+    Raises
+    ------
+    ValueError
+        An unknown name, or a pair that is not two finite numbers > 0.
+
+    Examples
+    --------
+    >>> drag_coefficients("sphere"), drag_coefficients((0.4, 1.8))
+    ((0.5, 2.0), (0.4, 1.8))
+    """
     if isinstance(drag, str):
         try:
             return DRAG_LAWS[drag]
@@ -120,6 +142,27 @@ def bed_friction(c_coh: Values, C: Values, mu_b0: float = 0.63) -> Values:
     """Bed friction coefficient with cohesion, eq. (7f): μ_b = μ_b^o [1 + 1.5 (c_coh C)^(5/3)].
 
     Works on scalars, arrays and DataArrays alike.
+
+    Parameters
+    ----------
+    c_coh : float, array or DataArray, [1]
+        Adhesion parameter of eq. (7f), >= 0 (0: cohesionless; not checked here).
+    C : float, array or DataArray, [1]
+        Cohesion number d^-1 σ^(3/5) E^(-1/5) ((ρ_p - ρ_f) g)^(-2/5), >= 0 (not checked here).
+    mu_b0 : float, [1]
+        Cohesionless bed friction coefficient μ_b^o (default 0.63, as
+        :class:`ModelParameters`).
+
+    Returns
+    -------
+    float, array or DataArray, [1]
+        The bed friction coefficient μ_b, broadcast over the inputs; ``mu_b0`` where
+        ``c_coh C = 0``.
+
+    Examples
+    --------
+    >>> bed_friction(0.0, 5.0), round(bed_friction(0.1, 2.2), 4)
+    (0.63, 0.7058)
     """
     return mu_b0 * (1.0 + 1.5 * (c_coh * C) ** (5.0 / 3.0))
 

@@ -16,7 +16,33 @@ __all__ = ["preset_thresholds"]
 
 def preset_thresholds(d: Values = (100e-6, 250e-6, 1e-3), presets: Iterable[str] | None = None,
                       **model_kwargs: Any) -> xr.Dataset:
-    """Rebound thresholds of named presets for grain sizes ``d`` [m]: dims (environment, d)."""
+    """Rebound thresholds of named presets for grain sizes ``d`` [m]: dims (environment, d).
+
+    Parameters
+    ----------
+    d : float or array_like, [m]
+        Grain diameters (default 100 µm, 250 µm and 1 mm), the dimension ``d``.
+    presets : iterable of str, optional
+        Names of :data:`sedxr.environment.PRESETS`, the dimension ``environment`` in this
+        order (default: all of them).
+    **model_kwargs
+        Passed to :func:`sedxr.rebound_threshold` (``drag``, ``c_coh``, ``params``,
+        ``xtol``, ...); s, Ga and the cohesion number C come from each
+        preset's :class:`~sedxr.Environment` (C with quartz σ and E).
+
+    Returns
+    -------
+    xarray.Dataset
+        The model Dataset with ``u_star_t`` [m s-1] and ``tau_t`` [Pa] on (environment, d);
+        ``rho_p``, ``rho_f``, ``nu``, ``g`` and ``s`` per environment; the sources of each
+        preset's values in ``attrs["environment_sources"]``.
+
+    Examples
+    --------
+    >>> ds = preset_thresholds(d=[200e-6], presets=["earth_air", "mars"])
+    >>> ds.u_star_t.round(3).values.tolist()
+    [[0.121], [0.261]]
+    """
     names = list(PRESETS) if presets is None else list(presets)
     parts = [rebound_threshold(Environment.preset(n, d=np.asarray(d, dtype=float)), **model_kwargs)
              for n in names]
