@@ -73,6 +73,15 @@ def kick_surface(scene: Scene, speed: float, depth: float = 1.5) -> None:
         Horizontal launch speed; the vertical one is 0.3 times it.
     depth : float, [d]
         The grains with centres less than ``depth`` below ``bed_top`` are launched.
+
+    Examples
+    --------
+    >>> from sedxr import dem
+    >>> sc = dem.Scene([1.0, 3.0], [0.5, 2.5], [1.0, 1.0], length=10.0)
+    >>> sc.bed_top = 3.0
+    >>> dem.kick_surface(sc, 4.0)
+    >>> sc.vx.tolist(), sc.vz.tolist()
+    ([0.0, 4.0], [0.0, 1.2])
     """
     if scene.bed_top is None:
         raise ValueError("kick needs a bed with a surface (scene.bed_top): build it with sedxr.dem.sediment_bed")

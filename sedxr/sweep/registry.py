@@ -63,6 +63,12 @@ def checkpoint_folder() -> Path | None:
     Returns
     -------
     pathlib.Path or None
+
+    Examples
+    --------
+    >>> from sedxr.sweep import checkpoint_folder
+    >>> checkpoint_folder() is None  # not inside a sweep run
+    True
     """
     return _CHECKPOINT.get()
 
