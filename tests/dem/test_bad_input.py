@@ -120,3 +120,51 @@ def test_cessation_stages_must_be_whole_multiples_of_sample_every():
         validate_cessation([0.2, 0.1], 5.05, 0.5, 0.0, 0.5)
     with pytest.raises(ValueError, match=r"spinup = 1.2 is invalid"):
         validate_cessation([0.2, 0.1], 5.0, 0.5, 1.2, 0.5)
+
+
+SIGINT_SCRIPT = """
+import sys
+from sedxr import dem
+bed = dem.sediment_bed(2.65, 20.0, 0.3, length=10.0, layers=3, seed=0)
+print("ready", flush=True)
+ds = dem.run(bed, 300.0, sample_every=0.5, progress=False, output=sys.argv[1], checkpoint=sys.argv[2])
+print("windows", ds.sizes["time"], flush=True)
+"""
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.7, 1.1, 1.6])
+def test_two_real_sigints_stop_the_run_and_leave_consistent_files(delay, tmp_path):
+    """Item 1 of issue 13 with real signals: two SIGINTs 50 ms apart at various times of a
+    300-unit run that saves output and checkpoint every window.  Before, one landing inside
+    to_netcdf could leave the HDF5 lock held and the final save hung.  Now the process ends
+    promptly, both files are complete, the checkpoint is at the output's last window, and no
+    temporary file is left."""
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "run.py"
+    script.write_text(SIGINT_SCRIPT)
+    out, ckpt = tmp_path / "o.nc", tmp_path / "c.npz"
+    proc = subprocess.Popen([sys.executable, str(script), str(out), str(ckpt)], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    try:
+        text, _ = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise AssertionError("the run hung after two SIGINTs") from None
+    # 0, or -SIGINT when the second signal came after dem.run had returned (the script's exit)
+    assert proc.returncode in (0, -signal.SIGINT), text[-3000:]
+    assert "Traceback" not in text or proc.returncode == -signal.SIGINT, text[-3000:]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.npz", "o.nc", "run.py"]
+    with xr.open_dataset(out) as back:
+        assert back.sizes["time"] >= 1 and bool(np.isfinite(back.Q).all())
+        if "windows" in text:
+            assert back.sizes["time"] == int(text.split("windows")[-1])
+    scene = dem.Scene.load(ckpt)
+    assert scene.time == pytest.approx(float(back.time[-1]), abs=1e-9)
