@@ -8,7 +8,7 @@ interrupted campaign resumes stage by stage::
 
     python benchmarks/campaign_thresholds.py run  [--root /tmp/sedxr_campaign] [--workers 2] [NAME ...]
     python benchmarks/campaign_thresholds.py report  [--root ...]          # tables from the folders
-    python benchmarks/campaign_thresholds.py archive [--root ...] [--out datasets/simulated_thresholds]
+    python benchmarks/campaign_thresholds.py archive [--root ...] [--out datasets/simulated_thresholds] [NAME ...]
 
 ``run`` executes the series (at most ``--workers`` processes); ``report`` prints the threshold
 table, the speed-against-error table and the transport-layer diagnostics; ``archive`` writes the
@@ -446,11 +446,11 @@ def posthoc(root: Path = ROOT, names=("s2.65_Ga20_base", "s1.1_Ga20", "s2000_Ga1
                       f"{float(r.theta_rt):.4f} +- {float(r.theta_rt_std):.4f}")
 
 
-def archive(root: Path = ROOT, out: Path = ARCHIVE):
+def archive(root: Path = ROOT, out: Path = ARCHIVE, series=SERIES):
     from sedxr.io import write_netcdf
 
     out.mkdir(parents=True, exist_ok=True)
-    for sr in SERIES:
+    for sr in series:
         sm = summary(sr, root)
         if sm is None:
             continue
@@ -484,7 +484,7 @@ def main(argv=None):
         report(ROOT)
         posthoc(ROOT)
     else:
-        archive(ROOT, Path(a.out))
+        archive(ROOT, Path(a.out), chosen)
 
 
 if __name__ == "__main__":
