@@ -628,3 +628,23 @@ def test_kick_launches_the_top_of_the_bed():
     assert np.all(sc.vx[~top] == 0.0)
     with pytest.raises(ValueError, match="kick needs a bed with a surface"):
         dem.kick_surface(dem.Scene([1.0], [2.0], [1.0], length=10.0), 1.0)
+
+
+def test_cessation_thetas_relative_to_the_model_threshold():
+    """relative_to = "model": the stages are multiples of the model's threshold at each point,
+    so one config spans conditions whose thresholds differ by orders of magnitude."""
+    import sedxr
+
+    ces = {"thetas": [3.0, 2.0], "stage_duration": 5.0, "sample_every": 0.5, "relative_to": "model",
+           "spinup": 1.0, "spinup_theta": 4.0}
+    cfg = {"sweep": {"task": "dem.cessation"}, "scene": {"length": 8.0, "layers": 2, "seed": 0, "settle_time": 2.0},
+           "cessation": ces, "grid": {"s": [2.65], "Ga": [20.0]}}
+    (p,) = sweep.plan(cfg)
+    ds = tasks.dem_cessation_task(p["spec"]["point"], p["spec"]["options"])
+    model = float(sedxr.rebound_threshold(2.65, 20.0, drag="sphere").theta_rt)
+    np.testing.assert_allclose(ds.Theta.values, [3.0 * model, 2.0 * model], rtol=1e-12)
+    assert ds.attrs["theta_rt_model"] == model and ds.attrs["spinup_theta"] == pytest.approx(4.0 * model)
+    with pytest.raises(sweep.ConfigError, match=r"relative_to = 'paper' is invalid: valid values are \"model\""):
+        sweep.validate_config({**cfg, "cessation": {**ces, "relative_to": "paper"}})
+    with pytest.raises(sweep.ConfigError, match=r"needs s and Ga as grid keys"):
+        sweep.validate_config({**cfg, "grid": {"s": [2.65]}, "scene": {**cfg["scene"], "Ga": 20.0}})

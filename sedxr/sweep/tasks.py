@@ -16,6 +16,7 @@ from .. import dem
 from ..dem import Params
 from ..dem.protocol import validate_cessation
 from ..dem.runner import window_count
+from ..threshold import rebound_threshold
 from .config import check_value, invalid, is_number
 from .errors import ConfigError
 from .registry import checkpoint_folder, register_task
@@ -177,7 +178,7 @@ def _validate_dem_cessation(options: dict, grid_keys: tuple) -> dict:
                               "bed) exclude each other: remove one")
     out_scene, p = _validate_scene_params(options, grid_keys, provided=("Theta",))
     known = {"thetas", "stage_duration", "sample_every", "spinup", "spinup_theta", "kick", "stop_ratio",
-             "relax_fluid", "start"}
+             "relax_fluid", "start", "relative_to"}
     for key in ces:
         if key not in known:
             raise ConfigError(f"[cessation] key {key!r} is not known: valid keys are {', '.join(sorted(known))}")
@@ -194,6 +195,14 @@ def _validate_dem_cessation(options: dict, grid_keys: tuple) -> dict:
             if not is_number(ces[key]):
                 raise invalid("[cessation]", key, ces[key], "values are numbers")
             out[key] = float(ces[key])
+    if ces.get("relative_to") is not None:
+        if ces["relative_to"] != "model":
+            raise invalid("[cessation]", "relative_to", ces["relative_to"],
+                          "values are \"model\" (thetas and spinup_theta as multiples of the model's "
+                          "rebound threshold at each grid point)")
+        if not {"s", "Ga"} <= set(grid_keys):
+            raise ConfigError("[cessation] relative_to = \"model\" needs s and Ga as grid keys")
+        out["relative_to"] = "model"
     if not isinstance(out["relax_fluid"], bool):
         raise ConfigError(f"[cessation] relax_fluid = {out['relax_fluid']!r} must be true or false")
     if start is not None:
@@ -245,8 +254,12 @@ def dem_cessation_task(point: dict, options: dict, *, progress: bool = False) ->
     options : dict
         Normalised ``scene``, ``params`` and ``cessation`` sections (see the module docs):
         ``cessation`` holds ``thetas``, ``stage_duration``, ``sample_every``, ``spinup``,
-        ``stop_ratio``, ``relax_fluid`` and optionally ``spinup_theta``, ``kick`` and ``start``;
-        all but ``thetas`` and ``start`` are passed to :func:`sedxr.dem.cessation`.  ``scene`` (the builder,
+        ``stop_ratio``, ``relax_fluid`` and optionally ``spinup_theta``, ``kick``, ``start``
+        and ``relative_to``; all but ``thetas``, ``start`` and ``relative_to`` are passed to
+        :func:`sedxr.dem.cessation`.  With ``relative_to = "model"`` the ``thetas`` and
+        ``spinup_theta`` are multiples of the model's rebound threshold at the point
+        (:func:`sedxr.rebound_threshold` with ``drag="sphere"``, the engine's grains), so
+        one config can span conditions whose thresholds differ by orders of magnitude.  ``scene`` (the builder,
         ``sediment_bed`` by default, and its arguments) and ``params`` (fields of
         :class:`sedxr.dem.Params`) are used only without ``start``.
     progress : bool
@@ -267,6 +280,12 @@ def dem_cessation_task(point: dict, options: dict, *, progress: bool = False) ->
     ces = dict(options["cessation"])
     thetas = ces.pop("thetas")
     start = ces.pop("start", None)
+    theta_model = None
+    if ces.pop("relative_to", None) == "model":  # multiples of the model's threshold for spheres
+        theta_model = float(rebound_threshold(float(point["s"]), float(point["Ga"]), drag="sphere").theta_rt)
+        thetas = [f * theta_model for f in thetas]
+        if "spinup_theta" in ces:
+            ces["spinup_theta"] *= theta_model
     if start is None:
         scene_opts = dict(options["scene"])
         builder = _builders()[scene_opts.pop("builder", "sediment_bed")]
@@ -281,7 +300,10 @@ def dem_cessation_task(point: dict, options: dict, *, progress: bool = False) ->
             if key in point and not math.isclose(getattr(scene, key), float(point[key]), rel_tol=1e-12):
                 raise ValueError(f"[cessation] start: {path} holds a scene at {key} = {getattr(scene, key)!r}, "
                                  f"the grid point has {key} = {point[key]!r}")
-    return dem.cessation(scene, thetas, progress=progress, checkpoint=checkpoint_folder(), **ces)
+    out = dem.cessation(scene, thetas, progress=progress, checkpoint=checkpoint_folder(), **ces)
+    if theta_model is not None:
+        out.attrs.update(theta_relative_to="model (rebound_threshold, drag='sphere')", theta_rt_model=theta_model)
+    return out
 
 
 register_task("dem.cessation", dem_cessation_task, validate=_validate_dem_cessation,
