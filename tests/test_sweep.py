@@ -648,3 +648,24 @@ def test_cessation_thetas_relative_to_the_model_threshold():
         sweep.validate_config({**cfg, "cessation": {**ces, "relative_to": "paper"}})
     with pytest.raises(sweep.ConfigError, match=r"needs s and Ga as grid keys"):
         sweep.validate_config({**cfg, "grid": {"s": [2.65]}, "scene": {**cfg["scene"], "Ga": 20.0}})
+
+
+def test_fluid_interval_auto_takes_the_largest_stable_interval_at_each_point():
+    from sedxr.dem.scene import stable_fluid_interval
+
+    cfg = {"sweep": {"task": "dem.cessation"}, "scene": {"length": 8.0, "layers": 2, "seed": 0, "settle_time": 2.0},
+           "params": {"fluid_interval": "auto"},
+           "cessation": {"thetas": [0.35, 0.3], "stage_duration": 5.0, "sample_every": 0.5},
+           "grid": {"s": [2.65], "Ga": [0.5, 20.0]}}
+    plan = sweep.plan(cfg)
+    assert all(p["spec"]["options"]["params"]["fluid_interval"] == "auto" for p in plan)
+    got = {}
+    for p in plan:
+        ds = tasks.dem_cessation_task(p["spec"]["point"], p["spec"]["options"])
+        got[p["spec"]["point"]["Ga"]] = ds.attrs["param_fluid_interval"]
+    assert got == {0.5: 6, 20.0: 10}  # viscous drag is stiffer: a shorter interval
+    assert stable_fluid_interval(dem.Params(), 2.65, 0.5, 0.35) == 6
+    with pytest.raises(ValueError, match=r"dt_fraction=0.02 is invalid"):
+        stable_fluid_interval(dem.Params(), 2000.0, 2.0, 0.04)  # even one step: reduce dt_fraction
+    with pytest.raises(sweep.ConfigError, match=r"fluid_interval"):
+        sweep.validate_config({**cfg, "params": {"fluid_interval": "fast"}})

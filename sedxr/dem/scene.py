@@ -22,7 +22,7 @@ from .kernels.fluid import march_mixing_length, steady_profile, volume_fraction
 from .params import Params
 
 __all__ = ["Scene", "binary_collision", "settling_grain", "fluid_column", "sediment_bed",
-           "SimulationError", "check_drag_stability"]
+           "SimulationError", "check_drag_stability", "stable_fluid_interval"]
 
 _PARTICLE_ARRAYS = ("x", "z", "vx", "vz", "omega", "d")
 
@@ -543,6 +543,14 @@ def _check_overlaps(x, z, d, glued, length, max_overlap):
                          "(coincident: 1)")
 
 
+def _drag_rates(s, Ga, Theta, dmin, ca):
+    """Linearised drag rates of a grain (per its inertia) and of the fluid (per unit mass)."""
+    nu = math.sqrt(s) / Ga
+    w = 30.0 * math.sqrt(s * Theta) + 10.0
+    cdw = (math.sqrt(24.0 * nu / dmin) + math.sqrt(0.5 * w)) ** 2
+    return 1.5 * 0.75 * cdw / (s * ca * dmin), 0.65 * 1.5 * 0.75 * cdw / dmin
+
+
 def check_drag_stability(p, s, Ga, Theta, dmin, ca, fluid):
     """Refuse explicit drag that would be unstable for dt (grains) or dt_f (fluid).
 
@@ -550,21 +558,57 @@ def check_drag_stability(p, s, Ga, Theta, dmin, ca, fluid):
     inertia ``m c_a``, per unit fluid mass times ``phi/V_p`` with phi <= 0.65.  The relative
     speed is bounded by 30 u* + 10 (far above any grain-fluid slip in a run).
     """
-    nu = math.sqrt(s) / Ga
-    w = 30.0 * math.sqrt(s * Theta) + 10.0
-    cdw = (math.sqrt(24.0 * nu / dmin) + math.sqrt(0.5 * w)) ** 2
-    rate_p = 1.5 * 0.75 * cdw / (s * ca * dmin)
+    rate_p, rate_f = _drag_rates(s, Ga, Theta, dmin, ca)
     if rate_p * p.dt > 0.5:
         raise _bad("dt_fraction", p.dt_fraction,
                    f"(0, {0.5 / (rate_p * p.t_c):.3g}] for s={s}, Ga={Ga}: "
                    "explicit drag on the grains is unstable for larger dt")
-    if fluid:
-        rate_f = 0.65 * 1.5 * 0.75 * cdw / dmin
-        if rate_f * p.fluid_interval * p.dt > 1.0:
-            nmax = max(int(1.0 / (rate_f * p.dt)), 1)
-            raise _bad("fluid_interval", p.fluid_interval,
-                       f"[1, {nmax}] for s={s}, Ga={Ga}: the fluid update with "
-                       "explicit drag is unstable for longer intervals")
+    if fluid and rate_f * p.fluid_interval * p.dt > 1.0:
+        if rate_f * p.dt > 1.0:  # even an update every step
+            raise _bad("dt_fraction", p.dt_fraction,
+                       f"(0, {1.0 / (rate_f * p.t_c):.3g}] for s={s}, Ga={Ga}: the fluid update with "
+                       "explicit drag is unstable for larger dt even at every step")
+        raise _bad("fluid_interval", p.fluid_interval,
+                   f"[1, {int(1.0 / (rate_f * p.dt))}] for s={s}, Ga={Ga}: the fluid update with "
+                   "explicit drag is unstable for longer intervals")
+
+
+def stable_fluid_interval(p, s, Ga, Theta, at_most=10):
+    """The largest fluid update interval ``N_c <= at_most`` that :func:`check_drag_stability`
+    accepts for a bed of the diameters of :func:`sediment_bed` (0.8-1.2 d) up to ``Theta``.
+
+    Parameters
+    ----------
+    p : Params
+        The engine parameters (their ``dt``; ``fluid_interval`` is ignored).
+    s, Ga : float
+        Density ratio and Galileo number.
+    Theta : float
+        The largest Shields number the run will see.
+    at_most : int
+        Upper bound (the default 10 is ``Params``' default interval).
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ValueError
+        If even ``N_c = 1`` is unstable, or the grains' drag is unstable for ``dt``
+        (reduce ``dt_fraction``), naming the parameter and its valid range.
+
+    Examples
+    --------
+    >>> from sedxr import dem
+    >>> stable_fluid_interval(dem.Params(), 2.65, 0.5, 0.35)
+    6
+    """
+    ca = 1.0 + p.added_mass / s
+    _, rate_f = _drag_rates(s, Ga, Theta, 0.8, ca)
+    n = max(min(int(1.0 / (rate_f * p.dt)), int(at_most)), 1)
+    check_drag_stability(p.replace(fluid_interval=n), s, Ga, Theta, 0.8, ca, True)
+    return n
 
 
 # ---- builders ------------------------------------------------------------------------------

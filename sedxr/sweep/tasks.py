@@ -16,6 +16,7 @@ from .. import dem
 from ..dem import Params
 from ..dem.protocol import validate_cessation
 from ..dem.runner import window_count
+from ..dem.scene import stable_fluid_interval
 from ..threshold import rebound_threshold
 from .config import check_value, invalid, is_number
 from .errors import ConfigError
@@ -71,18 +72,35 @@ def _validate_scene_params(options: dict, grid_keys: tuple, provided: tuple = ()
                               f"{', '.join(names)}")
     defaults = Params().to_dict()
     norm: dict[str, Any] = {k: (float(v) if isinstance(defaults[k], float) and is_number(v) else v)
-                            for k, v in params.items()}
+                            for k, v in params.items() if not (k == "fluid_interval" and v == AUTO)}
     try:
         p = Params(**norm)
     except (ValueError, TypeError) as err:
         raise ConfigError(f"[params] {err}") from err
-    return out_scene, p
+    out_params = p.to_dict()
+    if params.get("fluid_interval") == AUTO:
+        out_params["fluid_interval"] = AUTO
+    return out_scene, out_params
+
+
+AUTO = "auto"  # [params] fluid_interval = "auto": the largest stable interval <= 10 at each point
+
+
+def _engine_params(params: dict, s, Ga, theta_max) -> Params:
+    """``Params`` of a run; ``fluid_interval = "auto"`` resolved for (s, Ga) up to ``theta_max``."""
+    params = dict(params)
+    if params.get("fluid_interval") != AUTO:
+        return Params(**params)
+    if not (math.isfinite(s) and math.isfinite(Ga)):
+        raise ValueError(f"[params] fluid_interval = \"auto\" needs s and Ga (have s = {s}, Ga = {Ga})")
+    del params["fluid_interval"]
+    p = Params(**params)
+    return p.replace(fluid_interval=stable_fluid_interval(p, float(s), float(Ga), float(theta_max)))
 
 
 def _validate_dem_run(options: dict, grid_keys: tuple) -> dict:
     """Validate and normalise the options of the ``dem.run`` task (see the module docs)."""
-    out_scene, p = _validate_scene_params(options, grid_keys)
-    out_params = p.to_dict()
+    out_scene, out_params = _validate_scene_params(options, grid_keys)
     run_opts = options.get("run")
     if not isinstance(run_opts, Mapping):
         raise ConfigError("[run] is missing: give at least duration and sample_every "
@@ -151,7 +169,9 @@ def dem_run_task(point: dict, options: dict, *, progress: bool = False) -> xr.Da
     """
     scene_opts = dict(options["scene"])
     builder = _builders()[scene_opts.pop("builder", "sediment_bed")]
-    params = dem.Params(**options.get("params", {}))
+    where = {**scene_opts, **point}
+    params = _engine_params(options.get("params", {}), where.get("s", math.nan), where.get("Ga", math.nan),
+                            where.get("Theta", 0.0))
     scene = builder(**scene_opts, **point, params=params)
     run_opts = dict(options["run"])
     duration = run_opts.pop("duration")
@@ -176,7 +196,7 @@ def _validate_dem_cessation(options: dict, grid_keys: tuple) -> dict:
         if start is not None and section in options:
             raise ConfigError(f"[cessation] start (a saved Scene, with its parameters) and [{section}] (a new "
                               "bed) exclude each other: remove one")
-    out_scene, p = _validate_scene_params(options, grid_keys, provided=("Theta",))
+    out_scene, out_params = _validate_scene_params(options, grid_keys, provided=("Theta",))
     known = {"thetas", "stage_duration", "sample_every", "spinup", "spinup_theta", "kick", "stop_ratio",
              "relax_fluid", "start", "relative_to"}
     for key in ces:
@@ -216,7 +236,7 @@ def _validate_dem_cessation(options: dict, grid_keys: tuple) -> dict:
     if extra:
         raise ConfigError(f"unknown section [{sorted(extra)[0]}] for task dem.cessation: valid sections "
                           "are sweep, grid, scene, params, cessation")
-    return {"scene": out_scene, "params": p.to_dict(), "cessation": out}
+    return {"scene": out_scene, "params": out_params, "cessation": out}
 
 
 def _start_file(start, grid_keys) -> str:
@@ -289,7 +309,10 @@ def dem_cessation_task(point: dict, options: dict, *, progress: bool = False) ->
     if start is None:
         scene_opts = dict(options["scene"])
         builder = _builders()[scene_opts.pop("builder", "sediment_bed")]
-        scene = builder(**scene_opts, **point, Theta=thetas[0], params=dem.Params(**options.get("params", {})))
+        where = {**scene_opts, **point}
+        params = _engine_params(options.get("params", {}), where.get("s", math.nan), where.get("Ga", math.nan),
+                                max(thetas[0], ces.get("spinup_theta", 0.0)))
+        scene = builder(**scene_opts, **point, Theta=thetas[0], params=params)
     else:
         path = Path(start.format(**point))
         if not path.is_file():
