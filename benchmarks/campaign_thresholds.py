@@ -14,9 +14,10 @@ interrupted campaign resumes stage by stage::
 table, the speed-against-error table and the transport-layer diagnostics; ``archive`` writes the
 small NetCDF summaries (no profiles) used by notebooks/04_simulated_thresholds.ipynb.
 
-Every stage is one call of ``dem.cessation`` on a growing prefix of the Θ sequence (the
-function resumes from its checkpoint), so the wall time of every stage is measured and kept in
-``wall.json`` next to the checkpoint.
+Each series is one call of the public :func:`sedxr.dem.cessation` (kicked start, spin-up
+Shields number, checkpoint after every stage, wall time of every stage); the script adds the
+named series, a process pool over them and the summaries.  The same protocol runs as a sweep
+with the built-in ``dem.cessation`` task (``examples/campaign_*.toml``).
 """
 
 from __future__ import annotations
@@ -140,34 +141,26 @@ BY_NAME = {x.name: x for x in SERIES}
 # ------------------------------------------------------------------------------ running
 def _params(sr: Series, theta_max: float):
     from sedxr import dem
-    from sedxr.dem.scene import check_drag_stability
+    from sedxr.dem.scene import stable_fluid_interval
 
     p = dem.Params(dt_fraction=sr.dt_fraction, kn=sr.kn, e=sr.e)
-    if sr.fluid_interval is not None:
-        return p.replace(fluid_interval=sr.fluid_interval)
-    for n in range(10, 0, -1):
-        q = p.replace(fluid_interval=n)
-        try:
-            check_drag_stability(q, sr.s, sr.Ga, theta_max, 0.8, 1.0 + q.added_mass / sr.s, True)
-            return q
-        except ValueError:
-            continue
-    raise ValueError(f"{sr.name}: no stable fluid_interval")
+    n = sr.fluid_interval or stable_fluid_interval(p, sr.s, sr.Ga, theta_max)
+    return p.replace(fluid_interval=n)
 
 
 def _wall(folder: Path) -> dict:
     f = folder / "wall.json"
-    return json.loads(f.read_text()) if f.exists() else {"setup": None, "stages": []}
-
-
-def _save_wall(folder: Path, w: dict):
-    tmp = folder / "wall.json.tmp"
-    tmp.write_text(json.dumps(w))
-    os.replace(tmp, folder / "wall.json")
+    return json.loads(f.read_text()) if f.exists() else {"setup": None}
 
 
 def run_series(sr: Series, root: Path = ROOT) -> str:
-    """Run (or resume) one series in ``root/name``; returns a one-line status."""
+    """Run (or resume) one series in ``root/name`` with :func:`sedxr.dem.cessation`.
+
+    The protocol checkpoints every finished stage in the folder (``scene.npz``, ``stages.nc``
+    with every stage's wall time) and resumes after the last one; ``wall.json`` keeps the bed's
+    size, the numerics and the wall time of building the bed.  A folder with ``bed0.npz``
+    (a spun-up bed saved by earlier versions of this script) starts from it.
+    """
     import xarray as xr
 
     from sedxr import dem
@@ -175,61 +168,35 @@ def run_series(sr: Series, root: Path = ROOT) -> str:
     folder = root / sr.name
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "spec.json").write_text(json.dumps(asdict(sr)))
-    w = _wall(folder)
     thetas = np.asarray(sr.thetas, float)
-    spin = sr.spin_theta if sr.spin_theta is not None else thetas[0]
-    params = _params(sr, max(spin, thetas[0]))
-    bed0 = folder / "bed0.npz"
-    if not bed0.exists():
+    spin = sr.spin_theta if sr.spin_theta is not None else float(thetas[0])
+    params = _params(sr, max(spin, float(thetas[0])))
+    w = _wall(folder)
+    start = dict(spinup=sr.spinup, spinup_theta=spin, kick=sr.kick)
+    if (folder / "stages.nc").exists():  # resume: cessation loads its checkpoint
+        scene = dem.Scene.load(folder / "scene.npz")
+    elif (folder / "bed0.npz").exists():
+        scene = dem.Scene.load(folder / "bed0.npz")
+        start = dict(spinup=0.0, kick=0.0)
+    else:
         t0 = time.perf_counter()
         heights = ({} if sr.column_height is None else
                    {"sample_height": sr.column_height, "column_height": sr.column_height})
         scene = dem.sediment_bed(sr.s, sr.Ga, spin, length=sr.length, layers=sr.layers, seed=sr.seed,
                                  params=params, **heights)
-        if sr.kick > 0:
-            m = (~scene.glued) & (scene.z > scene.bed_top - 1.5)
-            scene.vx[m] = sr.kick
-            scene.vz[m] = 0.3 * sr.kick
-        scene.set_theta(float(spin))
-        if sr.spinup > 0:
-            dem.run(scene, sr.spinup, sample_every=sr.sample_every, progress=False)
-        scene.save(bed0)
-        w["setup"] = time.perf_counter() - t0
-        w["n_grains"] = int(scene.n)
-        w["fluid_interval"] = int(params.fluid_interval)
-        w["dt"] = float(params.dt)
-        w["column_height"] = float(scene.column_height)
-        _save_wall(folder, w)
-    done = 0
-    if (folder / "stages.nc").exists():
-        with xr.open_dataset(folder / "stages.nc") as d:
-            done = d.sizes["Theta"]
-    w["stages"] = w["stages"][:done]
-    status = "finished"
-    for k in range(done, thetas.size):
-        t0 = time.perf_counter()
-        scene = dem.Scene.load(folder / ("scene.npz" if k else "bed0.npz"))
-        if k == 0:  # cessation needs two Θ; the first stage is its own run_stage, saved the same way
-            from sedxr.dem.protocol import run_stage
-            from sedxr.io import write_netcdf
-
-            out = run_stage(scene, thetas[0], sr.stage_duration, sr.sample_every, None, sr.relax_fluid)
-            scene.save(folder / "scene.npz")
-            write_netcdf(out, folder / "stages.nc")
-        else:
-            out = dem.cessation(scene, thetas[: k + 1], stage_duration=sr.stage_duration,
-                                sample_every=sr.sample_every, spinup=0.0, stop_ratio=sr.stop_ratio,
-                                relax_fluid=sr.relax_fluid, checkpoint=folder, progress=False)
-        if out.sizes["Theta"] == k:  # transport ceased: the protocol stopped
-            status = f"ceased after {k} stages"
-            break
-        w["stages"].append(time.perf_counter() - t0)
-        _save_wall(folder, w)
-        print(f"[{sr.name}] stage {k + 1}/{thetas.size} Theta={thetas[k]:.4g} "
-              f"M={float(out.M[-1]):.4g} t_start={float(out.time_start[-1]):.0f} "
-              f"wall={w['stages'][-1]:.0f}s", flush=True)
+        w = {"setup": time.perf_counter() - t0, "n_grains": int(scene.n), "fluid_interval": int(params.fluid_interval),
+             "dt": float(params.dt), "column_height": float(scene.column_height)}
+        tmp = folder / "wall.json.tmp"
+        tmp.write_text(json.dumps(w))
+        os.replace(tmp, folder / "wall.json")
+    out = dem.cessation(scene, thetas, stage_duration=sr.stage_duration, sample_every=sr.sample_every,
+                        stop_ratio=sr.stop_ratio, relax_fluid=sr.relax_fluid, checkpoint=folder,
+                        progress=False, **start)
+    status = "finished" if out.sizes["Theta"] == thetas.size else f"ceased after {out.sizes['Theta']} stages"
     (folder / "done").write_text(status)
-    return f"{sr.name}: {status}, wall {(w['setup'] or 0) + sum(w['stages']):.0f} s"
+    with xr.open_dataset(folder / "stages.nc") as d:
+        total = (w["setup"] or 0.0) + float(d.attrs.get("spinup_wall_time", np.nan)) + float(d.stage_wall_time.sum())
+    return f"{sr.name}: {status}, wall {total:.0f} s"
 
 
 # ------------------------------------------------------------------------------ analysis
@@ -291,10 +258,9 @@ def summary(sr: Series, root: Path = ROOT):
         return None
     res, m_min = fit(ds, sr)
     model = sedxr.rebound_threshold(sr.s, sr.Ga, drag="sphere")
-    n = ds.sizes["Theta"]
-    stage_wall = np.asarray(w["stages"][:n], float)
-    if stage_wall.size < n:
-        stage_wall = np.concatenate([stage_wall, np.full(n - stage_wall.size, np.nan)])
+    stage_wall = ds.stage_wall_time.values.astype(float)
+    # the bed's building, and the spin-up (wall.json's setup held both before the protocol timed it)
+    setup = (w["setup"] or 0.0) + float(np.nan_to_num(ds.attrs.get("spinup_wall_time", np.nan)))
     out = xr.Dataset(coords={"Theta": ds.Theta.values, "stage_time": ds.stage_time.values})
     out["Theta"].attrs = {"units": "1", "long_name": "Shields number of the stage"}
     out["stage_time"].attrs = dict(ds.stage_time.attrs)
@@ -342,8 +308,8 @@ def summary(sr: Series, root: Path = ROOT):
         "q_min": (float(res.attrs["q_min"]), "stages with mean Q <= q_min (ceased) excluded from the fit, "
                                               "rho_p d sqrt(g~ d)"),
         "theta_rt_model": (float(model.theta_rt), "analytical rebound threshold, drag='sphere'"),
-        "wall_time": ((w["setup"] or 0.0) + float(np.nansum(stage_wall)), "wall time of the series (one core)"),
-        "wall_time_setup": (float(w["setup"] or 0.0), "wall time of bed building and spin-up"),
+        "wall_time": (setup + float(np.nansum(stage_wall)), "wall time of the series (one core)"),
+        "wall_time_setup": (setup, "wall time of bed building and spin-up"),
     }
     for k, (val, ln) in scal.items():
         out[k] = ((), val, {"units": "s" if k.startswith("wall") else "1", "long_name": ln})
