@@ -126,6 +126,7 @@ SIGINT_SCRIPT = """
 import sys
 from sedxr import dem
 bed = dem.sediment_bed(2.65, 20.0, 0.3, length=10.0, layers=3, seed=0)
+dem.run(bed.copy(), 0.5, sample_every=0.5, progress=False)  # compiled (a signal inside numba's compiler is not ours)
 print("ready", flush=True)
 ds = dem.run(bed, 300.0, sample_every=0.5, progress=False, output=sys.argv[1], checkpoint=sys.argv[2])
 print("windows", ds.sizes["time"], flush=True)
