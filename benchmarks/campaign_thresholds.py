@@ -81,6 +81,8 @@ def _t(*v):
 TH_265 = _t(0.16, 0.13, 0.11, 0.095, 0.083, 0.073, 0.064, 0.057, 0.051, 0.046, 0.041)
 TH_11 = _t(0.18, 0.15, 0.125, 0.108, 0.095, 0.084, 0.075, 0.067, 0.06, 0.054, 0.048)
 TH_2000 = _t(0.02, 0.016, 0.013, 0.0105, 0.0085, 0.007)
+# on 1181 d transport is still steady at 0.007 (1.65 times the model's threshold): three stages more
+TH_2000_LONG = TH_2000 + _t(0.0058, 0.0048, 0.004)
 
 TH_SHORT = _t(0.13, 0.11, 0.095, 0.083, 0.073, 0.064, 0.057)   # speed study: the stages near threshold
 
@@ -101,7 +103,7 @@ SERIES = [
            stage_duration=200.0, spin_theta=0.02, spinup=100.0, kick=6.0, m_min_frac=0.05, column_height=None,
            varied="seed", notes="kicked start; kn = 30000; s2000_Ga10_L400 with another seed"),
     # the paper's domain (Section 2: 1181 d, more than 10 bed layers), three seeds
-    *(Series("s2000_Ga10_L1181" + (f"_seed{k}" if k else ""), 2000.0, 10.0, TH_2000, length=1181.0, layers=10,
+    *(Series("s2000_Ga10_L1181" + (f"_seed{k}" if k else ""), 2000.0, 10.0, TH_2000_LONG, length=1181.0, layers=10,
              kn=30000.0, seed=k, stage_duration=200.0, spin_theta=0.02, spinup=100.0, kick=6.0, m_min_frac=0.05,
              column_height=None, group="paper_scale", varied="seed" if k else "baseline",
              notes="the paper's length and bed depth; kicked start; kn = 30000") for k in range(3)),
