@@ -42,7 +42,8 @@ __all__ = [
     "bed_surface", "production_rate", "layer_integral", "value_at", "layer_average",
     "M_r", "Q_r", "transport_rate", "flux_weighted_velocity", "load", "ceased_stages", "friction_profile",
     "mu_b", "mu_bar", "zbar", "Z", "Zc", "S", "Vx", "Vz", "Ux", "updown_averages", "alpha_ratio",
-    "transport_layer", "velocity_distribution", "cumulative_from_top", "at_reference",
+    "transport_layer", "velocity_distribution", "cumulative_from_top", "at_reference", "particle_stress",
+    "dense_bed_top",
 ]
 
 Z_DIM = "z"
@@ -161,8 +162,60 @@ def value_at(profile: xr.DataArray, z0) -> xr.DataArray:
 
 
 # --------------------------------------------------------------------------- stresses
-def _total_stress(ds, comp: str, purpose: str) -> xr.DataArray:
-    """``P_zi = P^t_zi + P^c_zi`` (paper eq. (3a))."""
+STRESS_METHODS = ("auto", "balance", "direct")
+
+
+def particle_stress(ds: xr.Dataset, comp: str, *, stress: str = "auto") -> xr.DataArray:
+    """Particle stress ``P_zi`` on ``z``, sampled directly or from the momentum balance.
+
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output: ``Pt_zi`` and ``Pc_zi`` for ``"direct"``, ``rho_ai`` for ``"balance"``.
+    comp : {"zx", "zz"}
+        The component.
+    stress : {"auto", "balance", "direct"}
+        ``"direct"``: ``P^t_zi + P^c_zi`` as sampled (paper eqs. (3a)-(3c)).
+        ``"balance"``: ``-int_z^top rho <a_i> dz'``, the steady momentum balance (eq. (5))
+        integrated from the top of the grid, where the stress vanishes.  The paper computes
+        the direct stresses and states that the two are equivalent.  ``"auto"`` (default):
+        ``"balance"`` where ``rho_ax``/``rho_az`` are present, else ``"direct"``.
+
+    Returns
+    -------
+    DataArray, dims (z, ...), [rho_p g~ d]
+
+    Notes
+    -----
+    Why the balance by default: both estimators agree in bedload (s = 2.65, Ga = 20, Θ = 0.1,
+    100 d, 200 t: mu at z_r 0.773 direct, 0.774 balance; within 1.5 % over z_r +- 1 d).  In
+    saltation near threshold (s = 2000, Ga = 10, 1181 d, about ten grains in flight) the
+    direct stresses come from a few rare collisions and fast grains: mu(z_r) ranged
+    0.15-1.64 over the 16 stages of two seeds and jumped by 0.6 within 0.5 d, while the
+    balance, an integral of the smooth drag and weight profiles, gave 0.42-0.67 and varies
+    by < 0.1 per 0.5 d.  The balance assumes steady state; in a decaying stage it misses the
+    rate of change of the layer's momentum (2-3 % of the drag in the 1181 d stages).
+
+    Examples
+    --------
+    >>> z = np.array([0.5, 1.5, 2.5])
+    >>> ds = xr.Dataset({"rho_az": ("z", [-1.0, -1.0, -1.0])}, coords={"z": z})
+    >>> particle_stress(ds, "zz").values.tolist()       # weight of the grains above
+    [2.5, 1.5, 0.5]
+    """
+    if comp not in ("zx", "zz"):
+        raise ValueError(f"comp={comp!r} is invalid: valid values are 'zx', 'zz'")
+    out = _total_stress(ds, comp, f"the particle stress P_{comp} (stress={stress!r})", stress)
+    return stamp(out, f"P_{comp}", units="1", long_name=f"particle stress P_{comp}, in units of rho_p g~ d")
+
+
+def _total_stress(ds, comp: str, purpose: str, stress: str = "auto") -> xr.DataArray:
+    """``P_zi`` by the method ``stress`` (see :func:`particle_stress`)."""
+    if stress not in STRESS_METHODS:
+        raise ValueError(f"stress={stress!r} is invalid: valid values are {', '.join(map(repr, STRESS_METHODS))}")
+    acc = f"rho_a{comp[1]}"
+    if stress == "balance" or (stress == "auto" and acc in ds.variables):
+        return -cumulative_from_top(require(ds, acc, purpose))
     return require(ds, f"Pt_{comp}", purpose) + require(ds, f"Pc_{comp}", purpose)
 
 
@@ -187,7 +240,7 @@ def _box(da: xr.DataArray, width: float | None) -> xr.DataArray:
 
 
 def production_rate(ds: xr.Dataset, *, smooth: float | None = None,
-                    rho_min: float = 1e-3) -> xr.DataArray:
+                    rho_min: float = 1e-3, stress: str = "auto") -> xr.DataArray:
     """Production rate ``P_zz d<v_x>/dz`` whose maximum defines the bed surface.
 
     Parameters
@@ -206,6 +259,8 @@ def production_rate(ds: xr.Dataset, *, smooth: float | None = None,
         only a few times in the whole average has a random ``<v_x>``, and its difference
         quotient times the large ``P_zz`` deep in the bed (next to the glued layer) could
         otherwise win the maximum.  Bed surfaces have rho ~ 0.1-0.5.
+    stress : {"auto", "balance", "direct"}
+        How ``P_zz`` is obtained (:func:`particle_stress`).
 
     Returns
     -------
@@ -219,7 +274,7 @@ def production_rate(ds: xr.Dataset, *, smooth: float | None = None,
     ``d<v_x>/dz`` is the second-order centred difference (one-sided at the ends).
     """
     purpose = "the production rate P_zz d<v_x>/dz (bed surface, paper Section 2.2.3)"
-    pzz = _box(single_chunk(_total_stress(ds, "zz", purpose), Z_DIM), smooth)
+    pzz = _box(single_chunk(_total_stress(ds, "zz", purpose, stress), Z_DIM), smooth)
     rho = _box(single_chunk(require(ds, "rho", purpose), Z_DIM), smooth)
     mvx = _box(single_chunk(require(ds, "rho_vx", purpose), Z_DIM), smooth)
     if not (np.isfinite(rho_min) and rho_min >= 0.0):
@@ -234,7 +289,7 @@ def _refined_argmax(f, z, lo, hi, refine):
     """Height of the maximum of ``f`` along the last axis, refined by a 3-point parabola."""
     f = np.asarray(f, dtype=float)
     z = np.asarray(z, dtype=float)
-    inside = (z >= lo) & (z <= hi)
+    inside = (z >= np.asarray(lo, dtype=float)[..., None]) & (z <= np.asarray(hi, dtype=float)[..., None])
     g = np.where(inside & np.isfinite(f), f, -np.inf)
     j = np.argmax(g, axis=-1)
     gj = np.take_along_axis(g, j[..., None], axis=-1)[..., 0]
@@ -259,9 +314,41 @@ def _refined_argmax(f, z, lo, hi, refine):
     return np.where(np.isfinite(gj), zr, np.nan)
 
 
-def bed_surface(ds: xr.Dataset, *, refine: bool = True, z_min: float | None = None,
+def dense_bed_top(ds: xr.Dataset, *, fraction: float = 0.5, smooth: float = 1.0) -> xr.DataArray:
+    """Top of the dense bed: the highest height where the density is ``fraction`` of its maximum.
+
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with ``rho`` on ``z``.
+    fraction : float, optional
+        In (0, 1] (default 0.5).
+    smooth : float, optional, [d]
+        Running-mean width applied to ``rho`` first (default 1 d: the grain layers of an
+        ordered bed would otherwise leave near-empty bins between them).
+
+    Returns
+    -------
+    DataArray ``z_dense``, dims (...), [d]
+
+    Examples
+    --------
+    >>> z = np.arange(0.025, 10, 0.05)
+    >>> ds = xr.Dataset({"rho": ("z", np.where(z < 6.0, 0.57, 0.01))}, coords={"z": z})
+    >>> round(float(dense_bed_top(ds, smooth=0.1)), 3)
+    5.975
+    """
+    if not (0.0 < fraction <= 1.0):
+        raise ValueError(f"fraction = {fraction!r} is outside the valid range (0, 1]")
+    rho = _box(single_chunk(require(ds, "rho", "the top of the dense bed"), Z_DIM), smooth)
+    zc = rho[Z_DIM]
+    return stamp(zc.where(rho >= fraction * rho.max(Z_DIM)).max(Z_DIM), "z_dense", units="1",
+                 long_name=f"top of the dense bed (density >= {fraction:g} x its maximum), in units of d")
+
+
+def bed_surface(ds: xr.Dataset, *, refine: bool = True, z_min: float | str | None = "auto",
                 z_max: float | None = None, smooth: float | None = 0.5,
-                rho_min: float = 1e-3) -> xr.DataArray:
+                rho_min: float = 1e-3, stress: str = "auto") -> xr.DataArray:
     """Bed surface elevation z_r: the height of maximal ``P_zz d<v_x>/dz``.
 
     Parameters
@@ -273,7 +360,11 @@ def bed_surface(ds: xr.Dataset, *, refine: bool = True, z_min: float | None = No
         Refine the discrete maximum by the vertex of the parabola through it and its two
         neighbours, so that z_r is not quantised to the sampling step (default True).
     z_min, z_max : float, optional, [d]
-        Search only heights in ``[z_min, z_max]`` (for example to skip the glued layer).
+        Search only heights in ``[z_min, z_max]``.  ``z_min="auto"`` (default): from 1 d
+        below the top of the dense bed (:func:`dense_bed_top`) up.  Without a floor a stage
+        whose transport has ceased can put z_r deep in the bed, where the large P_zz times
+        the gradient of the creep wins: z_r = 1.94 d (above the glued row, mu_b = 0.001) for
+        a surface at 11.3 d (s = 2000, Ga = 10, 1181 d, Θ = 0.0058, seed 1).  None: no floor.
     smooth : float or None, optional, [d]
         Running-mean width for :func:`production_rate` (default 0.5 d, 10 bins of the
         engine's grid): it bridges the nearly empty bins between the grain layers of a
@@ -284,6 +375,8 @@ def bed_surface(ds: xr.Dataset, *, refine: bool = True, z_min: float | None = No
         a surface at 8.8 d); 0.5 d gives 8.75-9.44 d.  None: the profiles as sampled.
     rho_min : float, optional, [rho_p]
         Density below which ``<v_x>`` is undefined (:func:`production_rate`).
+    stress : {"auto", "balance", "direct"}
+        How ``P_zz`` is obtained (:func:`particle_stress`).
 
     Returns
     -------
@@ -303,15 +396,21 @@ def bed_surface(ds: xr.Dataset, *, refine: bool = True, z_min: float | None = No
     >>> steady = time_average(ds, steady="M")      # doctest: +SKIP
     >>> bed_surface(steady, smooth=1.0)            # doctest: +SKIP
     """
-    f = single_chunk(production_rate(ds, smooth=smooth, rho_min=rho_min), Z_DIM)
+    f = single_chunk(production_rate(ds, smooth=smooth, rho_min=rho_min, stress=stress), Z_DIM)
     z = f[Z_DIM]
-    lo = -np.inf if z_min is None else float(z_min)
-    hi = np.inf if z_max is None else float(z_max)
+    if isinstance(z_min, str):
+        if z_min != "auto":
+            raise ValueError(f"z_min={z_min!r} is invalid: valid values are 'auto', None or a height in d")
+        lo = dense_bed_top(ds) - 1.0
+    else:
+        lo = xr.DataArray(-np.inf if z_min is None else float(z_min))
+    hi = xr.DataArray(np.inf if z_max is None else float(z_max))
     out = xr.apply_ufunc(
-        _refined_argmax, f, z, kwargs={"lo": lo, "hi": hi, "refine": bool(refine)},
-        input_core_dims=[[Z_DIM], [Z_DIM]], output_core_dims=[[]],
+        _refined_argmax, f, z, lo, hi, kwargs={"refine": bool(refine)},
+        input_core_dims=[[Z_DIM], [Z_DIM], [], []], output_core_dims=[[]],
         dask="parallelized", output_dtypes=[float])
     return stamp(out, "z_r", method="argmax of P_zz d<v_x>/dz" + (
+        ", above 1 d below the top of the dense bed" if z_min == "auto" else "") + (
         ", refined by a 3-point parabola" if refine else ", grid resolution") + (
         f"; profiles smoothed over {smooth} d" if smooth else ""))
 
@@ -619,19 +718,22 @@ def load(ds: xr.Dataset, *, source: str = "auto", ceased="auto", dim: str = "The
 
 
 # --------------------------------------------------------------------------- dimensionless properties
-def friction_profile(ds: xr.Dataset) -> xr.DataArray:
+def friction_profile(ds: xr.Dataset, *, stress: str = "auto") -> xr.DataArray:
     """Friction coefficient profile ``mu(z) = -P_zx/P_zz`` (paper Section 3.2.1).
 
     Parameters
     ----------
     ds : Dataset
         Engine output with the kinetic and contact stresses ``Pt_zx``, ``Pt_zz``,
-        ``Pc_zx``, ``Pc_zz`` on ``z``.
+        ``Pc_zx``, ``Pc_zz`` on ``z`` (or the accelerations ``rho_ax``, ``rho_az``).
+    stress : {"auto", "balance", "direct"}
+        How the stresses are obtained (:func:`particle_stress`; default ``"auto"``: from the
+        momentum balance where ``rho_ax``/``rho_az`` are present).
 
     Returns
     -------
     DataArray ``mu``, dims (z, ...), [1]
-        NaN where ``P_zz = 0``.  ``P = P^t + P^c`` (eq. (3a)).
+        NaN where ``P_zz = 0``.
 
     Examples
     --------
@@ -642,20 +744,23 @@ def friction_profile(ds: xr.Dataset) -> xr.DataArray:
     [0.5, 1.0, nan]
     """
     purpose = "the friction coefficient mu = -P_zx/P_zz"
-    pzx = _total_stress(ds, "zx", purpose)
-    pzz = _total_stress(ds, "zz", purpose)
+    pzx = _total_stress(ds, "zx", purpose, stress)
+    pzz = _total_stress(ds, "zz", purpose, stress)
     return stamp(-pzx / pzz.where(pzz != 0), "mu")
 
 
-def mu_b(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
+def mu_b(ds: xr.Dataset, *, z_r=None, stress: str = "auto") -> xr.DataArray:
     """Bed friction coefficient ``mu_b = mu(z_r) = -P_zx(z_r)/P_zz(z_r)`` (eq. (7a) context, Fig. S2).
 
     Parameters
     ----------
     ds : Dataset
-        Engine output with the kinetic and contact stresses.
+        Engine output with the kinetic and contact stresses (or the accelerations).
     z_r : DataArray or float, optional, [d]
         Bed surface (default :func:`bed_surface`).
+    stress : {"auto", "balance", "direct"}
+        How the stresses are obtained (:func:`particle_stress`; default ``"auto"``: from the
+        momentum balance where ``rho_ax``/``rho_az`` are present).
 
     Returns
     -------
@@ -676,12 +781,12 @@ def mu_b(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     """
     purpose = "the bed friction coefficient mu_b = -P_zx/P_zz at z_r"
     zr = _zr(ds, z_r)
-    pzx = value_at(_total_stress(ds, "zx", purpose), zr)
-    pzz = value_at(_total_stress(ds, "zz", purpose), zr)
+    pzx = value_at(_total_stress(ds, "zx", purpose, stress), zr)
+    pzz = value_at(_total_stress(ds, "zz", purpose, stress), zr)
     return stamp(-pzx / pzz, "mu_b")
 
 
-def mu_bar(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
+def mu_bar(ds: xr.Dataset, *, z_r=None, stress: str = "auto") -> xr.DataArray:
     """Transport-layer average of ``mu = -P_zx/P_zz``, the mu-bar of paper eq. (9) and Fig. S3a.
 
     Parameters
@@ -692,6 +797,9 @@ def mu_bar(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     z_r : DataArray or float, optional, [d]
         Bed surface, broadcast against the profiles by dimension name; computed by
         :func:`bed_surface` when None (default).
+    stress : {"auto", "balance", "direct"}
+        How the stresses are obtained (:func:`particle_stress`; default ``"auto"``: from the
+        momentum balance where ``rho_ax``/``rho_az`` are present).
 
     Returns
     -------
@@ -711,7 +819,7 @@ def mu_bar(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     >>> round(float(mu_bar(ds, z_r=2.0)), 12)
     0.5
     """
-    mu = friction_profile(ds).fillna(0.0)
+    mu = friction_profile(ds, stress=stress).fillna(0.0)
     return stamp(layer_average(ds, mu, z_r=z_r, mass_weighted=False), "mu_bar")
 
 

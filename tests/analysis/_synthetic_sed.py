@@ -70,6 +70,21 @@ def exponential_profiles(nz=NZ, dz=DZ, lam=LAM, rho0=RHO0, z0=Z0):
     return e, zc, rho, rho_vx, pzz, P
 
 
+def balance_source(p, dz):
+    """``rho <a>`` whose bin-average form of ``-int_z^top rho <a> dz'`` equals ``p`` at every centre.
+
+    Inverts ``sedxr.analysis.cumulative_from_top`` on a uniform grid: ``p_k = -(sum_{j>k} a_j
+    + a_k/2) dz``, solved from the top bin down.
+    """
+    p = np.asarray(p, dtype=float)
+    a = np.empty_like(p)
+    above = 0.0
+    for k in range(p.size - 1, -1, -1):
+        a[k] = -2.0 * (p[k] / dz + above)
+        above += a[k]
+    return a
+
+
 def assemble(zc, *, rho, rho_vx, pzz, pzx=None, sig2=None, c_contact=C_CONTACT, rho_az=None,
              rho_ax=None, ux=None, dvx=DVX, cvz=CVZ, s=S_RATIO, Ga=20.0, Theta=0.1, nt=1,
              times=None, noise=0.0, seed=0, vx_mean_pdf=2.0):
@@ -89,10 +104,12 @@ def assemble(zc, *, rho, rho_vx, pzz, pzx=None, sig2=None, c_contact=C_CONTACT, 
     sig2 = np.broadcast_to(sig2, (nz,))
     if pzx is None:
         pzx = -MU0 * pzz
+    # default accelerations: those for which the momentum balance (eq. (5)) gives exactly
+    # these stresses, as in steady engine output
     if rho_az is None:
-        rho_az = -rho
+        rho_az = balance_source(pzz, dz)
     if rho_ax is None:
-        rho_ax = MU0 * rho
+        rho_ax = balance_source(pzx, dz)
     if ux is None:
         ux = np.where(zc > Z0, U0 + U1 * (zc - Z0), U0 * zc / Z0)
     pt_zz = rho * sig2

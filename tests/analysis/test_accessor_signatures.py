@@ -22,5 +22,5 @@ def test_every_method_has_its_function_signature_and_doc():
         assert list(inspect.signature(method).parameters.values())[1:] == params, name
         assert inspect.getdoc(func) in method.__doc__, name
     bound = xr.Dataset().sed.mu_b
-    assert str(inspect.signature(bound)) == "(*, z_r=None) -> 'xr.DataArray'"
+    assert str(inspect.signature(bound)) == "(*, z_r=None, stress: 'str' = 'auto') -> 'xr.DataArray'"
     assert "**kwargs" not in str(inspect.signature(xr.Dataset().sed.Z))

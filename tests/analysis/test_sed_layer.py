@@ -209,7 +209,8 @@ def test_velocity_distribution_units(bed):
 
 
 @pytest.mark.parametrize("drop, func, hint", [
-    ("Pc_zz", A.bed_surface, "contacts=True"),
+    ("Pc_zz", lambda ds: A.bed_surface(ds, stress="direct"), "contacts=True"),
+    ("rho_az", lambda ds: A.mu_b(ds, z_r=ZR, stress="balance"), "non-contact"),
     ("ux", A.Ux, "fluid=True"),
     ("rho_vx_up", A.updown_averages, "ascending"),
     ("vx_count", A.velocity_distribution, "hist_edges"),
@@ -238,8 +239,8 @@ def test_default_smoothing_ignores_a_single_grain_spike():
     mvx[k] = 0.003 * 2.0   # <v_x> = 2 in that bin, while the bed around is at rest
     ds["rho"] = ("z", rho)
     ds["rho_vx"] = ("z", mvx)
-    assert float(A.bed_surface(ds, smooth=None)) < 3.0
-    assert abs(float(A.bed_surface(ds)) - zstar) < 0.3 * DZ
+    assert float(A.bed_surface(ds, smooth=None, z_min=None)) < 3.0
+    assert abs(float(A.bed_surface(ds, z_min=None)) - zstar) < 0.3 * DZ
 
 
 def test_rarely_visited_edge_bin_above_the_glued_layer_is_ignored():
@@ -258,10 +259,48 @@ def test_rarely_visited_edge_bin_above_the_glued_layer_is_ignored():
     mvx[k] = 1e-5 * -0.07
     ds["rho"] = ("z", rho)
     ds["rho_vx"] = ("z", mvx)
-    assert float(A.bed_surface(ds, rho_min=0.0)) < 1.5
-    assert abs(float(A.bed_surface(ds)) - zstar) < 0.3 * DZ
+    assert float(A.bed_surface(ds, rho_min=0.0, z_min=None)) < 1.5
+    assert abs(float(A.bed_surface(ds, z_min=None)) - zstar) < 0.3 * DZ
+    # the default floor (1 d below the top of the dense bed) excludes it as well
+    assert abs(float(A.bed_surface(ds, rho_min=0.0)) - zstar) < 0.3 * DZ
     with pytest.raises(ValueError, match="rho_min"):
         A.bed_surface(ds, rho_min=-1.0)
+
+
+def test_floor_excludes_a_deep_maximum():
+    """A ceased stage: creep deep in the bed under the full bed weight wins the unbounded
+    maximum (measured: z_r = 1.94 d for a surface at 11.3 d, s = 2000, Θ = 0.0058).  The
+    default floor, 1 d below the top of the dense bed, keeps the search at the surface."""
+    ds, zstar = _tanh_bed(0.3)
+    top = float(A.dense_bed_top(ds))
+    assert top - 1.0 < zstar < top + 1.0
+    mvx = ds.rho_vx.values.copy()
+    k = int(1.5 // DZ)
+    mvx[k:k + 20] += ds.rho.values[k:k + 20] * np.linspace(0.0, 0.5, 20)   # creep, 1 d thick
+    ds["rho_vx"] = ("z", mvx)
+    assert float(A.bed_surface(ds, z_min=None)) < 3.0
+    assert abs(float(A.bed_surface(ds)) - zstar) < 0.3 * DZ
+    with pytest.raises(ValueError, match="z_min"):
+        A.bed_surface(ds, z_min="top")
+    with pytest.raises(ValueError, match="fraction"):
+        A.dense_bed_top(ds, fraction=0.0)
+
+
+def test_balance_stresses_equal_direct_ones_in_steady_state_and_errors(bed):
+    """Engine-like data obey the momentum balance: P from -int rho<a> equals P^t + P^c to
+    round-off (the synthetic sources are the exact inverse of the bin-average integral)."""
+    for comp in ("zx", "zz"):
+        d = A.particle_stress(bed, comp, stress="direct")
+        b = A.particle_stress(bed, comp, stress="balance")
+        np.testing.assert_allclose(b.values, d.values, rtol=1e-9, atol=1e-12 * float(abs(d).max()))
+        assert A.particle_stress(bed, comp).identical(b)                          # auto: balance
+        assert A.particle_stress(bed.drop_vars(f"rho_a{comp[1]}"), comp).identical(d)   # auto: direct
+    assert float(A.mu_b(bed, z_r=ZR, stress="balance")) == pytest.approx(float(A.mu_b(bed, z_r=ZR, stress="direct")),
+                                                                        rel=1e-9)
+    with pytest.raises(ValueError, match="stress='sampled'"):
+        A.mu_b(bed, z_r=ZR, stress="sampled")
+    with pytest.raises(ValueError, match="comp='xx'"):
+        A.particle_stress(bed, "xx")
 
 
 def test_layer_integral_ignores_undefined_values_below_z_r(bed):
