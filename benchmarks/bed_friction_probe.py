@@ -1,14 +1,23 @@
-"""Does the contact law set the bed friction mu_b?  (issue 11, "the mu_b and Z gaps")
+"""What sets the bed friction mu_b and the layer thickness Z?  (issue 11, "the mu_b and Z gaps")
 
-    SEDXR_NUM_THREADS=1 python benchmarks/bed_friction_probe.py [--length 100] [--duration 200]
+    SEDXR_NUM_THREADS=1 python benchmarks/bed_friction_probe.py [--length 100] [--duration 200] [--theta 0.1]
+    python benchmarks/bed_friction_probe.py --cases baseline e0.01     # a subset
 
 The paper's simulations give mu_b = mu(z_r) = 0.63 (its Figure S2); sedxr's bedload stages give
-0.67-0.80 and a layer thickness Z 1.3-1.6 times eq. (7c).  This probe measures mu_b, Z, eq.
-(7c)'s Z with the measured mu_b and V_z, and the slip U_x - V_x against eq. (7a), for the
-tangential contact laws sedxr offers and for a lower contact friction: s = 2.65, Ga = 20,
-Theta = 0.1 and 0.13, one bed each (sediment_bed, 10 layers, 30 d column), 100 time units of
-spin-up, then averaged over the steady part of the next ``--duration``
-(sedxr.analysis.time_average, model_comparison).  Prints; asserts nothing.
+0.67-0.80 and a layer thickness Z 1.3-1.6 times eq. (7c).  For s = 2.65, Ga = 20 at one Shields
+number (one bed each: sediment_bed, 30 d column, 100 time units of spin-up, then the steady part of
+the next ``--duration``, sedxr.analysis.time_average) this probe varies, one at a time, what the
+issue names: the restitution e, the contact friction mu_c, the tangential law, the number of bed
+layers, the polydispersity and the seed (the noise of one bed).  For each it prints
+
+* mu_b at z_r from the momentum-balance stresses and from the sampled ones (they must agree);
+* the bed surface z_r, the volume fraction there and the top of the dense bed (where the density,
+  smoothed over 1 d, falls to half its maximum), and mu at that height, an alternative surface;
+* how far below z_r mu falls to the paper's 0.63;
+* Z, eq. (7c)'s Z with the measured mu_b and V_z, and the slip U_x - V_x against eq. (7a);
+* Q, M and the wall time.
+
+Prints; asserts nothing.
 """
 
 from __future__ import annotations
@@ -16,31 +25,75 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
+
 from sedxr import analysis, dem
 
-CASES = [("spring, mu_c = 0.5 (default)", {}), ("regularised Coulomb, mu_c = 0.5", {"tangential": "coulomb"}),
-         ("spring, mu_c = 0.3", {"mu_c": 0.3})]
+CASES = {
+    "baseline": ({}, {}),
+    "seed1": ({}, {"seed": 1}),
+    "e0.01": ({"e": 0.01}, {}),
+    "e0.5": ({"e": 0.5}, {}),
+    "mu_c0.3": ({"mu_c": 0.3}, {}),
+    "coulomb": ({"tangential": "coulomb"}, {}),
+    "layers6": ({}, {"layers": 6}),
+    "layers14": ({}, {"layers": 14}),
+    "d0.9-1.1": ({}, {"diameters": (0.9, 1.1)}),
+    "d0.7-1.3": ({}, {"diameters": (0.7, 1.3)}),
+}
+MU_PAPER = 0.63
+
+
+def depth_to(mu, z_r, target=MU_PAPER):
+    """How far below z_r the friction profile mu(z) first falls to ``target`` (scanning down)."""
+    z = mu.z.values
+    m = mu.values
+    below = np.nonzero((z <= z_r) & np.isfinite(m))[0][::-1]
+    for k in below:
+        if m[k] <= target:
+            return z_r - z[k]
+    return float("nan")
+
+
+def probe(label, params, bed, theta, length, duration):
+    t0 = time.perf_counter()
+    kw = {"layers": 10, "seed": 0} | bed
+    sc = dem.sediment_bed(2.65, 20.0, theta, length=length, params=dem.Params(**params),
+                          sample_height=30.0, column_height=30.0, **kw)
+    dem.run(sc, 100.0, sample_every=2.0, progress=False)
+    avg = analysis.time_average(dem.run(sc, duration, sample_every=2.0, progress=False), steady="M")
+    zr = float(analysis.bed_surface(avg))
+    dense = float(analysis.dense_bed_top(avg))
+    mu = analysis.friction_profile(avg)
+    mc = analysis.model_comparison(avg.expand_dims(Theta=[theta]), theta_rt="model", drag="sphere")
+    g = {v: float(mc[v].squeeze()) for v in ("mu_b", "Z", "Z_model", "slip", "slip_model_mu")}
+    row = {
+        "case": label, "Q": float(avg.Q), "M": float(avg.M),
+        "mu_b": float(analysis.mu_b(avg, z_r=zr)), "mu_b_direct": float(analysis.mu_b(avg, z_r=zr, stress="direct")),
+        "z_r": zr, "phi_zr": float(analysis.value_at(avg.phi, zr)), "z_dense": dense,
+        "mu_dense": float(analysis.mu_b(avg, z_r=dense)), "depth_063": depth_to(mu, zr),
+        "Z": g["Z"], "Z_7c": g["Z_model"], "slip": g["slip"], "slip_7a": g["slip_model_mu"],
+        "wall": time.perf_counter() - t0,
+    }
+    return row
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--length", type=float, default=100.0)
     ap.add_argument("--duration", type=float, default=200.0)
+    ap.add_argument("--theta", type=float, default=0.1)
+    ap.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
     a = ap.parse_args()
-    print(f"{'contact law':>32} {'Theta':>6} {'Q':>7} {'M':>7} {'mu_b':>6} {'Z':>6} {'Z (7c)':>7} {'slip':>6} "
-          f"{'slip (7a)':>9} {'wall s':>7}")
-    for label, kw in CASES:
-        for theta in (0.1, 0.13):
-            t0 = time.perf_counter()
-            sc = dem.sediment_bed(2.65, 20.0, theta, length=a.length, layers=10, seed=0, params=dem.Params(**kw),
-                                  sample_height=30.0, column_height=30.0)
-            dem.run(sc, 100.0, sample_every=2.0, progress=False)
-            avg = analysis.time_average(dem.run(sc, a.duration, sample_every=2.0, progress=False), steady="M")
-            mc = analysis.model_comparison(avg.expand_dims(Theta=[theta]), theta_rt="model", drag="sphere")
-            g = {v: float(mc[v].squeeze()) for v in ("mu_b", "Z", "Z_model", "slip", "slip_model_mu")}
-            print(f"{label:>32} {theta:6.3f} {float(avg.Q):7.4f} {float(avg.M):7.4f} {g['mu_b']:6.3f} {g['Z']:6.3f} "
-                  f"{g['Z_model']:7.3f} {g['slip']:6.3f} {g['slip_model_mu']:9.3f} {time.perf_counter() - t0:7.0f}",
-                  flush=True)
+    cols = ["case", "Q", "M", "mu_b", "mu_b_direct", "z_r", "phi_zr", "z_dense", "mu_dense", "depth_063",
+            "Z", "Z_7c", "slip", "slip_7a", "wall"]
+    print(f"s = 2.65, Ga = 20, Theta = {a.theta}, L = {a.length:g} d, averaged over the steady part of "
+          f"{a.duration:g} t after 100 t")
+    print(" ".join(f"{c:>11}" for c in cols))
+    for label in a.cases:
+        params, bed = CASES[label]
+        r = probe(label, params, bed, a.theta, a.length, a.duration)
+        print(" ".join(f"{r[c]:>11}" if isinstance(r[c], str) else f"{r[c]:11.4f}" for c in cols), flush=True)
 
 
 if __name__ == "__main__":

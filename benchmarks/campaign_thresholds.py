@@ -281,6 +281,9 @@ def summary(sr: Series, root: Path = ROOT):
     out["used"] = ("Theta", res.used.sortby("Theta").reindex(Theta=ds.Theta.values).values.astype("int8"),
                    {"units": "1", "long_name": "stage used in the fit (1) or excluded (0)"})
     out["stage_wall_time"] = ("Theta", stage_wall, {"units": "s", "long_name": "wall time of the stage (one core)"})
+    if "vx_count" in ds:  # the near-bed v_x histogram of each stage (Figure 9)
+        out = out.assign_coords(vx_bin=ds.vx_bin)
+        out["vx_count"] = (("Theta", "vx_bin"), ds.vx_count.values, dict(ds.vx_count.attrs))
     try:
         mc = layer_table(ds)
         for v, ln in (("mu_b", "bed friction coefficient mu_b"),
@@ -327,6 +330,7 @@ def summary(sr: Series, root: Path = ROOT):
         "column_height": float(w.get("column_height", np.nan)),
         "thetas_requested": list(sr.thetas), "stop_ratio": sr.stop_ratio, "m_min_frac": sr.m_min_frac,
         "group": sr.group, "varied": sr.varied, "notes": sr.notes,
+        **({"hist_band": ds.attrs["hist_band"]} if "hist_band" in ds.attrs else {}),
         "fit": "threshold_from_load(M.where(Q > q_min), m_min=m_min, m_err=M_sem)",
         "units": "engine code units: length d, density rho_p, time sqrt(d/g~), g~ = (1 - 1/s) g; "
                  "M in rho_p d; Theta is the Shields number",

@@ -1,4 +1,4 @@
-"""Figures 3, 4, 5, 8 from sedxr's simulated series (sedxr diagram --simulated)."""
+"""Figures 3, 4, 5, 8, 9 from sedxr's simulated series (sedxr diagram --simulated)."""
 
 import subprocess
 import sys
@@ -9,6 +9,7 @@ import xarray as xr
 from sedxr.analysis import threshold_from_load
 from sedxr.datasets import load_simulated
 from sedxr.plot import simulated
+from sedxr.threshold import rebound_threshold
 
 
 def test_figure_data_are_the_fits_of_the_bundled_series():
@@ -28,15 +29,24 @@ def test_figure_data_are_the_fits_of_the_bundled_series():
     np.testing.assert_array_equal(cmp.theta_rt.values, fit.theta_rt.values)
     f8 = data["figure8"]
     assert float(f8.M.sel(s=1.1, Ga=20.0, Theta=0.084)) == 0.0  # the ceased stage: no load
+    # Figure 9: the series that kept their histograms, each stage's distribution normalised
+    f9 = data["figure9"]
+    assert set(f9.series.values) == {"s2000_Ga10_L1181", "s2000_Ga10_L1181_seed1"}
+    dv = f9.vx_hat.diff("vx_bin").mean("vx_bin")
+    norm = (f9.p_vx * dv).sum("vx_bin").where(f9.n_samples > 0)
+    np.testing.assert_allclose(norm.stack(k=("series", "Theta")).dropna("k").values, 1.0, rtol=1e-9)
+    model = float(rebound_threshold(2000.0, 10.0, drag="sphere").theta_rt)
+    np.testing.assert_allclose(f9.theta_rt_model.values, model, rtol=1e-12)
 
 
 def test_cli_writes_png_and_netcdf(tmp_path):
     out = tmp_path / "figs"
     r = subprocess.run([sys.executable, "-m", "sedxr", "diagram", "--simulated", "--out", str(out)],
                        capture_output=True, text=True, check=True)
-    names = ["figure3_simulated", "figure4_simulated", "figure5_simulated", "figure8_simulated"]
+    names = ["figure3_simulated", "figure4_simulated", "figure5_simulated", "figure8_simulated",
+             "figure9_simulated"]
     for n in names:
         assert (out / f"{n}.png").stat().st_size > 10_000
         with xr.open_dataset(out / f"{n}.nc") as ds:
             assert "references" in ds.attrs
-    assert "not drawn: Figure 9" in r.stdout and "Figure 2c" in r.stdout
+    assert "not drawn: Figure 2c" in r.stdout and "Figure 9" not in r.stdout.split("not drawn")[1]

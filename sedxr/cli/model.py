@@ -180,7 +180,7 @@ def _diagram(args):
 
 
 def _simulated_diagrams(out: Path) -> None:
-    """``sedxr diagram --simulated``: Figures 3, 4, 5, 8 from the bundled simulated series."""
+    """``sedxr diagram --simulated``: Figures 3, 4, 5, 8, 9 from the bundled simulated series."""
     import matplotlib.pyplot as plt
 
     from ..io import write_netcdf
@@ -190,15 +190,15 @@ def _simulated_diagrams(out: Path) -> None:
     draw = {"figure3_simulated": (data["figure3"], simulated.simulated_figure3),
             "figure4_simulated": (data["figure4_5"], transport.figure4),
             "figure5_simulated": (data["figure4_5"], transport.figure5),
-            "figure8_simulated": (data["figure8"], simulated.simulated_figure8)}
+            "figure8_simulated": (data["figure8"], simulated.simulated_figure8),
+            "figure9_simulated": (data["figure9"], simulated.simulated_figure9)}
     for name, (ds, fn) in draw.items():
         write_netcdf(ds, out / f"{name}.nc")
         fig = np.ravel(fn(ds))[0].figure
         _save(fig, out / f"{name}.png")
         plt.close(fig)
         print(f"wrote {out / name}.nc, {out / name}.png")
-    print("not drawn: Figure 9 (the summaries hold no v_x histograms) and Figure 2c (no engine runs at the "
-          "conditions of Creyssels 2009 / Ho 2011 exist)")
+    print("not drawn: Figure 2c (no engine runs at the conditions of Creyssels 2009 / Ho 2011 exist)")
 
 
 def add_commands(subparsers) -> None:
@@ -249,5 +249,5 @@ def add_commands(subparsers) -> None:
                    help="c_coh of the cohesive curves of Figure 3 and the planetary figure (default 0.1, "
                         "sedxr's choice: the paper does not give its value)")
     g.add_argument("--simulated", action="store_true",
-                   help="instead: Figures 3, 4, 5, 8 from sedxr's bundled simulated thresholds beside the model")
+                   help="instead: Figures 3, 4, 5, 8, 9 from sedxr's bundled simulated thresholds beside the model")
     g.set_defaults(func=_diagram)

@@ -694,15 +694,15 @@ def settling_grain(s, Ga, *, d=1.0, height=50.0, params=None, added_mass=True) -
                  sample_height=10.0, column_height=10.0, name="settling_grain")
 
 
-def _glued_layer(length, rng):
-    """One row of grains resting on the wall, diameters uniform in [0.8, 1.2].
+def _glued_layer(length, rng, lo=0.8, hi=1.2):
+    """One row of grains resting on the wall, diameters uniform in [lo, hi].
 
     Grains are drawn while they fit in ``length``; the remaining gap is shared equally
     between neighbours, so the periodic row has no overlaps.
     """
-    ds = [rng.uniform(0.8, 1.2)]
+    ds = [rng.uniform(lo, hi)]
     while True:
-        nxt = rng.uniform(0.8, 1.2)
+        nxt = rng.uniform(lo, hi)
         if sum(ds) + nxt > length:
             break
         ds.append(nxt)
@@ -758,10 +758,10 @@ def fluid_column(s, Ga, Theta, *, height=100.0, rough=False, length=20.0, seed=0
 
 
 def sediment_bed(s, Ga, Theta, length=100.0, layers=10, seed=0, *, params=None, fluid=True,
-                 sample_height=None, column_height=None, settle_time=40.0) -> Scene:
+                 sample_height=None, column_height=None, settle_time=40.0, diameters=(0.8, 1.2)) -> Scene:
     """A settled polydisperse bed under the fluid column (the paper's Section 2 scene).
 
-    Diameters uniform in [0.8, 1.2] d, quasi-2D, periodic in x with ``length``; about
+    Diameters uniform in ``diameters`` (the paper's [0.8, 1.2] d), quasi-2D, periodic in x with ``length``; about
     ``layers`` rows of grains (``round(length)`` grains per row), the bottom row glued to
     the wall.  The free grains are dropped from a loose lattice (positions jittered by the
     seeded generator) and settle under gravity with strong dissipation (e = 0.1, dry) until
@@ -795,6 +795,10 @@ def sediment_bed(s, Ga, Theta, length=100.0, layers=10, seed=0, *, params=None, 
         Longest duration of the dry settling (default 40), run in chunks of about one time
         unit; it ends earlier, after more than 5 time units, once the mean squared grain
         speed is below 1e-6 g~ d.
+    diameters : (float, float), [d]
+        Range of the uniform diameter distribution, ``0 < lo <= hi``, mean 1 within 1e-9
+        (d is the mean diameter; default the paper's (0.8, 1.2)).  For the polydispersity
+        sensitivity of the bed friction; the initial lattice scales with ``hi``.
 
     Returns
     -------
@@ -805,7 +809,13 @@ def sediment_bed(s, Ga, Theta, length=100.0, layers=10, seed=0, *, params=None, 
     if not (isinstance(layers, (int, np.integer)) and layers >= 2):
         raise _bad("layers", layers, "integer >= 2")
     params = params if params is not None else Params()
-    shortest = 3.0 * (1.2 + params.skin)  # three contact cells of the largest grain (Scene's rule)
+    try:
+        lo, hi = (float(v) for v in diameters)
+    except (TypeError, ValueError):
+        raise _bad("diameters", diameters, "a pair (lo, hi) of diameters in d") from None
+    if not (0.0 < lo <= hi and math.isfinite(hi) and abs(0.5 * (lo + hi) - 1.0) < 1e-9):
+        raise _bad("diameters", diameters, "0 < lo <= hi with mean (lo + hi)/2 = 1 (d is the mean diameter)")
+    shortest = 3.0 * (hi + params.skin)  # three contact cells of the largest grain (Scene's rule)
     if not (math.isfinite(length) and length >= shortest):
         raise _bad("length", length, f"[{shortest:.3g}, inf) (grain diameters)")
     if not (math.isfinite(Theta) and Theta >= 0):
@@ -815,12 +825,12 @@ def sediment_bed(s, Ga, Theta, length=100.0, layers=10, seed=0, *, params=None, 
             raise _bad("s", s, "(1, inf] (s = rho_p/rho_f; buoyancy and drag need s > 1)")
         if not (Ga > 0 and math.isfinite(Ga)):
             raise _bad("Ga", Ga, "(0, inf)")
-        check_drag_stability(params, s, Ga, Theta, 0.8, 1.0 + params.added_mass / s, True)
+        check_drag_stability(params, s, Ga, Theta, lo, 1.0 + params.added_mass / s, True)
     rng = np.random.default_rng(seed)
-    xg, zg, dg = _glued_layer(length, rng)
+    xg, zg, dg = _glued_layer(length, rng, lo, hi)
     nrow = int(round(length))
     nfree = (layers - 1) * nrow
-    pitch = 1.25
+    pitch = 1.25 * hi / 1.2
     per_row = int(length // pitch)
     rows = int(math.ceil(nfree / per_row))
     xs: list[float] = []
@@ -830,8 +840,8 @@ def sediment_bed(s, Ga, Theta, length=100.0, layers=10, seed=0, *, params=None, 
             if len(xs) == nfree:
                 break
             xs.append((c + 0.5 + 0.5 * (r % 2)) * length / per_row + rng.uniform(-0.05, 0.05))
-            zs.append(1.3 + pitch * r + rng.uniform(-0.02, 0.02))
-    df = rng.uniform(0.8, 1.2, nfree)
+            zs.append(1.3 * hi / 1.2 + pitch * r + rng.uniform(-0.02, 0.02))
+    df = rng.uniform(lo, hi, nfree)
     x = np.concatenate([xg, np.array(xs)])
     z = np.concatenate([zg, np.array(zs)])
     d = np.concatenate([dg, df])

@@ -1,11 +1,10 @@
-"""The paper's simulation figures (3, 4, 5, 8) from sedxr's own simulated series.
+"""The paper's simulation figures (3, 4, 5, 8, 9) from sedxr's own simulated series.
 
 Data: :func:`sedxr.datasets.load_simulated` (the bundled cessation summaries of
-``benchmarks/campaign_thresholds.py``: stage averages and decays, no profiles).  Figure 9
-(the near-bed v_x distribution) needs the histograms of the runs and Figure 2c engine runs
-at the conditions of Creyssels et al. (2009) and Ho et al. (2011); the summaries hold
-neither, so those two figures are not drawn from them (:func:`sedxr.plot.velocity_distribution`
-draws Figure 9 from a run with ``vx_pdf``).
+``benchmarks/campaign_thresholds.py``: stage averages and decays, no profiles; the series
+at the paper's 1181 d also the near-bed v_x histogram of every stage, for Figure 9).
+Figure 2c needs engine runs at the conditions of Creyssels et al. (2009) and Ho et al.
+(2011), which the summaries do not hold.
 """
 
 from __future__ import annotations
@@ -16,7 +15,7 @@ import xarray as xr
 from ..conventions import PAPER_REFERENCE
 from ..meta import __version__
 
-__all__ = ["simulated_figure_data", "simulated_figure3", "simulated_figure8"]
+__all__ = ["simulated_figure_data", "simulated_figure3", "simulated_figure8", "simulated_figure9"]
 
 
 def simulated_figure_data(name: str = "simulated_thresholds", *, drag: str = "sphere") -> dict[str, xr.Dataset]:
@@ -37,7 +36,10 @@ def simulated_figure_data(name: str = "simulated_thresholds", *, drag: str = "sp
         ``sim_Ga`` over ``sim``, and the sphere-drag model ``sim_model_line`` (sim, Ga) at each
         simulated s; ``"figure4_5"``: :func:`sedxr.analysis.model_comparison` of the stages
         that entered the threshold fits; ``"figure8"``: the load ``M`` (M = 0 at ceased
-        stages), its errors, the fit and the decays ``M_t`` over ``stage_time``.
+        stages), its errors, the fit and the decays ``M_t`` over ``stage_time``;
+        ``"figure9"``: the near-bed distribution ``p_vx`` of v_x/sqrt(ĝ d) (``vx_hat``) of
+        every stage of the series with histograms (:func:`sedxr.analysis.velocity_distribution`),
+        on ``(series, Theta, vx_bin)``, with each series' Θ_t^r and the model's.
     """
     from ..analysis import load, model_comparison, threshold_from_load
     from ..datasets import load_simulated
@@ -71,10 +73,30 @@ def simulated_figure_data(name: str = "simulated_thresholds", *, drag: str = "sp
     f8 = xr.Dataset({"M": m, "M_sem": ds["M_sem"], "used": used, "theta_rt": fit["theta_rt"],
                      "theta_rt_std": fit["theta_rt_std"], "dM_dTheta": fit["dM_dTheta"],
                      "intercept": fit["intercept"], "M_t": ds["M_t"], "stage_time": ds["stage_time"]})
-    for d in (cmp, f8):
+    f9 = _figure9_data(drag)
+    for d in (cmp, f8, f9):
         d.attrs.update({"source": ds.attrs["source"], "references": PAPER_REFERENCE,
                         "history": f"sedxr {__version__} plot.simulated_figure_data({name!r})"})
-    return {"figure3": f3, "figure4_5": cmp, "figure8": f8}
+    return {"figure3": f3, "figure4_5": cmp, "figure8": f8, "figure9": f9}
+
+
+def _figure9_data(drag: str) -> xr.Dataset:
+    """Near-bed v_x distributions of the archived series that kept their histograms."""
+    from ..analysis import velocity_distribution
+    from ..datasets import load_simulated
+    from ..threshold import rebound_threshold
+
+    every = load_simulated("simulated_thresholds_all")
+    if "vx_count" not in every:
+        raise ValueError("no archived series holds the near-bed v_x histograms (vx_count) of Figure 9")
+    have = every["vx_count"].fillna(0.0).sum(("Theta", "vx_bin")) > 0
+    sel = every.sel(series=have.values)
+    vd = velocity_distribution(sel[["vx_count"]].assign_coords(s=sel["s"]))
+    model = rebound_threshold(sel["s"], sel["Ga"], drag=drag).theta_rt
+    out = vd.assign(theta_rt=sel["theta_rt"], theta_rt_model=model.reset_coords(drop=True).assign_attrs(
+        units="1", long_name=f"model Theta_t^r, drag {drag!r}"))
+    out.attrs["hist_band"] = "grain centres within 1 d of the initial bed top (sedxr.dem.run's default band)"
+    return out
 
 
 def simulated_figure3(f3: xr.Dataset, ax=None):
@@ -124,4 +146,29 @@ def simulated_figure8(f8: xr.Dataset, axes=None):
         axes[1, j].set(xlabel="time in stage [√(d/g̃)]", ylabel="M/(ρ_p d)")
         axes[1, j].legend(fontsize=6, ncol=2)
     axes[0, 0].figure.tight_layout()
+    return axes
+
+
+def simulated_figure9(f9: xr.Dataset, axes=None):
+    """Figure 9: the near-bed distribution of v_x/sqrt(ĝ d), one panel per series, one line per Θ.
+
+    Lines are coloured from the lowest Θ (dark) to the highest; the title gives the series'
+    simulated Θ_t^r and the model's.  The paper's bimodal shape near Θ_t^r (a peak of grains at
+    rest or creeping, a small one of continuous rebounders, a gap between them) is what to look
+    for.
+    """
+    import matplotlib.pyplot as plt
+
+    from .transport import velocity_distribution
+
+    n = f9.sizes["series"]
+    if axes is None:
+        _, axes = plt.subplots(1, n, figsize=(4.6 * n, 3.6), squeeze=False, layout="constrained")
+    axes = np.ravel(axes)
+    for j in range(n):
+        one = f9.isel(series=j)
+        one = one.sel(Theta=one["p_vx"].notnull().any("vx_bin"))
+        velocity_distribution(one[["p_vx", "vx_hat"]], ax=axes[j], by="Theta")
+        axes[j].set_title(f"{str(one.series.values)}: s = {float(one.s):g}, Ga = {float(one.Ga):g}\n"
+                          f"Θ_t^r = {float(one.theta_rt):.4f} (model {float(one.theta_rt_model):.4f})", fontsize=8)
     return axes

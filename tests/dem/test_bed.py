@@ -24,6 +24,21 @@ def test_builder_is_deterministic_and_polydisperse():
     assert np.all(a.vx == 0) and np.all(a.vz == 0)
 
 
+def test_builder_diameter_range_and_its_errors():
+    """The polydispersity of the sensitivity study: diameters within the range, the default
+    range gives the same bed as before the option existed (seeded draws unchanged)."""
+    n = dem.sediment_bed(S, GA, 0.05, length=20, layers=4, seed=7, fluid=False, diameters=(0.9, 1.1))
+    assert n.d.min() >= 0.9 and n.d.max() <= 1.1 and np.all(n.vx == 0)
+    w = dem.sediment_bed(S, GA, 0.05, length=20, layers=4, seed=7, fluid=False, diameters=(0.7, 1.3))
+    assert w.d.min() < 0.8 and w.d.max() > 1.2
+    a = dem.sediment_bed(S, GA, 0.05, length=20, layers=4, seed=7, fluid=False)
+    assert a.state_equal(dem.sediment_bed(S, GA, 0.05, length=20, layers=4, seed=7, fluid=False,
+                                          diameters=(0.8, 1.2)))
+    for bad in ((1.2, 0.8), (0.0, 2.0), (0.8, 1.3), "wide"):
+        with pytest.raises(ValueError, match="diameters"):
+            dem.sediment_bed(S, GA, 0.05, length=20, layers=4, fluid=False, diameters=bad)
+
+
 @pytest.fixture(scope="module")
 def static_run():
     bed = dem.sediment_bed(S, GA, 0.01, length=L, layers=6, seed=0)

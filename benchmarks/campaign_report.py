@@ -1,0 +1,93 @@
+"""The campaign's condition table and stage diagnostics from its sweep archives (issue 11).
+
+    python benchmarks/campaign_report.py examples/campaign_bedload [examples/campaign_saltation ...]
+    python benchmarks/campaign_report.py examples/campaign_bedload --stages     # + per-stage layer table
+
+Public API only, as a user would: every finished run of a ``dem.cessation`` sweep
+(:func:`sedxr.sweep.run`) is one series; its threshold is
+:func:`sedxr.analysis.threshold_from_load` (ceased stages left out, weights ``M_sem``), its wall
+time the manifest's.  Per condition (s, Ga, L) the seeds give the mean, the spread (sample standard
+deviation / mean) and the ratio to the model with sphere drag.  Prints; asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+import sedxr
+from sedxr.analysis import model_comparison, threshold_from_load
+
+
+def finished_runs(archive: Path):
+    """(point, wall time [s], run file) of every finished run of the archive."""
+    man = json.loads((archive / "manifest.json").read_text())
+    for entry in man["runs"].values():
+        if entry["status"] == "done":
+            yield entry["spec"]["point"], float(entry.get("wall_time", np.nan)), archive / entry["file"]
+
+
+def series_rows(archive: Path, stages: bool):
+    rows = []
+    for point, wall, path in finished_runs(archive):
+        with xr.open_dataset(path) as d:
+            ds = d.load()
+        fit = threshold_from_load(ds, m_err="M_sem", on_error="nan", levels=None)
+        row = dict(point) | {"theta_rt": float(fit.theta_rt), "std": float(fit.theta_rt_std),
+                             "n_used": int(fit.n_used), "n_stages": ds.sizes["Theta"], "wall": wall,
+                             "model": float(sedxr.rebound_threshold(point["s"], point["Ga"], drag="sphere").theta_rt)}
+        if stages:
+            row["stages"] = (ds, fit)
+        rows.append(row)
+    return rows
+
+
+def condition_table(rows):
+    groups = defaultdict(list)
+    for r in rows:
+        groups[(r["s"], r["Ga"], r["length"])].append(r)
+    print(f"{'s':>7} {'Ga':>6} {'L':>6} {'seeds':>5} {'Θ_t^r (each seed)':>26} {'mean':>7} {'spread':>7} "
+          f"{'model':>7} {'ratio':>6} {'wall [s]':>14}")
+    for (s, ga, length), rs in sorted(groups.items()):
+        th = np.array([r["theta_rt"] for r in sorted(rs, key=lambda r: r["seed"])])
+        mean = float(np.nanmean(th))
+        spread = float(np.nanstd(th, ddof=1) / mean) if np.isfinite(th).sum() > 1 else float("nan")
+        each = " ".join(f"{v:.4f}" for v in th)
+        walls = "+".join(f"{r['wall']:.0f}" for r in sorted(rs, key=lambda r: r["seed"]))
+        print(f"{s:7g} {ga:6g} {length:6g} {len(rs):5d} {each:>26} {mean:7.4f} {spread:7.1%} "
+              f"{rs[0]['model']:7.4f} {mean / rs[0]['model']:6.2f} {walls:>14}")
+
+
+def stage_table(rows):
+    print("\nper stage: Θ, M, M_sem, used, mu_b, Z, Z (7c), V_x, V_x (7e), U_x - V_x, (7a)")
+    for r in rows:
+        ds, fit = r["stages"]
+        mc = model_comparison(ds, theta_rt="model", drag="sphere")
+        print(f"-- s = {r['s']:g}, Ga = {r['Ga']:g}, L = {r['length']:g}, seed {r['seed']}: "
+              f"Θ_t^r = {r['theta_rt']:.4f} ± {r['std']:.4f}")
+        for th in ds.Theta.values[::-1]:
+            g = {v: float(mc[v].sel(Theta=th)) for v in ("mu_b", "Z", "Z_model", "Vx", "Vx_model", "slip",
+                                                          "slip_model_mu")}
+            print(f"   {th:7.4f} {float(ds.M.sel(Theta=th)):8.4f} {float(ds.M_sem.sel(Theta=th)):7.4f} "
+                  f"{'*' if bool(fit.used.sel(Theta=th)) else ' '} {g['mu_b']:5.2f} {g['Z']:5.2f} {g['Z_model']:5.2f} "
+                  f"{g['Vx']:6.3f} {g['Vx_model']:6.3f} {g['slip']:6.3f} {g['slip_model_mu']:6.3f}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("archives", nargs="+", type=Path)
+    ap.add_argument("--stages", action="store_true", help="also the per-stage transport-layer table")
+    a = ap.parse_args(argv)
+    rows = [r for arc in a.archives for r in series_rows(arc, a.stages)]
+    condition_table(rows)
+    if a.stages:
+        stage_table(rows)
+
+
+if __name__ == "__main__":
+    main()
