@@ -2,12 +2,17 @@
 
     python benchmarks/campaign_report.py examples/campaign_bedload [examples/campaign_saltation ...]
     python benchmarks/campaign_report.py examples/campaign_bedload --stages     # + per-stage layer table
+    python benchmarks/campaign_report.py examples/campaign_bedload --refit      # + the model's parameters refitted
 
 Public API only, as a user would: every finished run of a ``dem.cessation`` sweep
 (:func:`sedxr.sweep.run`) is one series; its threshold is
 :func:`sedxr.analysis.threshold_from_load` (ceased stages left out, weights ``M_sem``), its wall
 time the manifest's.  Per condition (s, Ga, L) the seeds give the mean, the spread (sample standard
-deviation / mean) and the ratio to the model with sphere drag.  Prints; asserts nothing.
+deviation / mean) and the ratio to the model with sphere drag.  ``--refit`` fits μ_b^o, α, β, γ
+and Z_Δ to the stages that entered the threshold fits (:func:`sedxr.analysis.refit_parameters`;
+eqs (7d), (7e) on the stages below 1.5 Θ_t^r of their series) and compares the model with the
+refitted and with the paper's parameters against the simulated thresholds.  Prints; asserts
+nothing.
 """
 
 from __future__ import annotations
@@ -21,7 +26,8 @@ import numpy as np
 import xarray as xr
 
 import sedxr
-from sedxr.analysis import model_comparison, threshold_from_load
+from sedxr.analysis import model_comparison, refit_parameters, threshold_from_load
+from sedxr.threshold import ModelParameters
 
 
 def finished_runs(archive: Path):
@@ -43,6 +49,7 @@ def series_rows(archive: Path, stages: bool):
                              "model": float(sedxr.rebound_threshold(point["s"], point["Ga"], drag="sphere").theta_rt)}
         if stages:
             row["stages"] = (ds, fit)
+            row["layer"] = model_comparison(ds, theta_rt="model", drag="sphere")
         rows.append(row)
     return rows
 
@@ -67,7 +74,7 @@ def stage_table(rows):
     print("\nper stage: Θ, M, M_sem, used, mu_b, Z, Z (7c), V_x, V_x (7e), U_x - V_x, (7a)")
     for r in rows:
         ds, fit = r["stages"]
-        mc = model_comparison(ds, theta_rt="model", drag="sphere")
+        mc = r["layer"]
         print(f"-- s = {r['s']:g}, Ga = {r['Ga']:g}, L = {r['length']:g}, seed {r['seed']}: "
               f"Θ_t^r = {r['theta_rt']:.4f} ± {r['std']:.4f}")
         for th in ds.Theta.values[::-1]:
@@ -78,15 +85,48 @@ def stage_table(rows):
                   f"{g['Vx']:6.3f} {g['Vx_model']:6.3f} {g['slip']:6.3f} {g['slip_model_mu']:6.3f}")
 
 
+def refit_table(rows):
+    parts = []
+    for k, r in enumerate(rows):
+        ds, fit = r["stages"]
+        lay = r["layer"][["mu_b", "Vx", "Vz", "Ux", "Z"]].reset_coords(drop=True)
+        lay = lay.assign(used=fit.used.reindex_like(lay.Theta).fillna(False).astype(bool))
+        lay = lay.assign(theta_rt=xr.DataArray(r["theta_rt"]), s=xr.DataArray(r["s"]), Ga=xr.DataArray(r["Ga"]))
+        # every series has its own Θ: stages are indexed within the series
+        lay = lay.assign(Theta_value=lay.Theta).swap_dims(Theta="stage").drop_vars("Theta")
+        parts.append(lay.assign_coords(stage=np.arange(lay.sizes["stage"])).expand_dims(series=[k]))
+    ds = xr.concat(parts, "series", join="outer")
+    ok = ds.used.fillna(False).astype(bool) & np.isfinite(ds.theta_rt)
+    near = ok & (ds.Theta_value < 1.5 * ds.theta_rt)
+    fit = refit_parameters(ds.rename(stage="Theta_stage"), stages=ok.rename(stage="Theta_stage"),
+                           near_threshold=near.rename(stage="Theta_stage"), dim="Theta_stage")
+    print(f"\nrefit over {len(rows)} series ({int(ok.sum())} stages; eqs (7d), (7e): {int(near.sum())})")
+    print(f"{'param':>8} {'refit':>8} {'± SE':>8} {'paper':>7} {'n':>4} {'rms resid':>9}")
+    for p in fit.param.values:
+        f = fit.sel(param=p)
+        print(f"{p:>8} {float(f.value):8.3f} {float(f.std_error):8.3f} {float(f.paper_value):7.3f} "
+              f"{int(f.n_points):4d} {float(f.rms_residual):9.4f}")
+    new = ModelParameters(**{p: float(fit.value.sel(param=p)) for p in fit.param.values})
+    print(f"\n{'s':>7} {'Ga':>6} {'seed':>4} {'simulated':>9} {'paper params':>12} {'refitted':>9}")
+    for r in rows:
+        a = float(sedxr.rebound_threshold(r["s"], r["Ga"], drag="sphere").theta_rt)
+        b = float(sedxr.rebound_threshold(r["s"], r["Ga"], drag="sphere", params=new).theta_rt)
+        print(f"{r['s']:7g} {r['Ga']:6g} {r['seed']:4d} {r['theta_rt']:9.4f} {a:12.4f} {b:9.4f}")
+    return fit
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("archives", nargs="+", type=Path)
     ap.add_argument("--stages", action="store_true", help="also the per-stage transport-layer table")
+    ap.add_argument("--refit", action="store_true", help="also refit the model's parameters to the stages")
     a = ap.parse_args(argv)
-    rows = [r for arc in a.archives for r in series_rows(arc, a.stages)]
+    rows = [r for arc in a.archives for r in series_rows(arc, a.stages or a.refit)]
     condition_table(rows)
     if a.stages:
         stage_table(rows)
+    if a.refit:
+        refit_table(rows)
 
 
 if __name__ == "__main__":
