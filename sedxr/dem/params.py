@@ -160,6 +160,15 @@ class Params:
     wake_force : float, [m g~]
         Change of a contact force or of the drag, in units of the grain's buoyant weight,
         that wakes a sleeping grain.
+    absorb_height : float, [d]
+        Top of the absorbing bottom zone (docs/dem.md "Absorbing bed"): free grains whose
+        centres lie below this height above the wall feel the damping force
+        ``-m absorb_rate (1 - z/absorb_height)^2 v``, so that the deep bed takes up the
+        impact waves a thinner bed would reflect from its glued bottom.  It acts only on
+        moving grains: the static load is carried as before.  0 (default): off.
+    absorb_rate : float, [sqrt(g~/d)]
+        Damping rate at the wall (the quadratic ramp's maximum); ``absorb_rate dt <= 0.5``
+        (the damping is explicit).
     """
 
     e: float = 0.9
@@ -184,6 +193,8 @@ class Params:
     sleep_distance: float = 1e-3
     sleep_time: float = 0.2
     wake_force: float = 0.05
+    absorb_height: float = 0.0
+    absorb_rate: float = 100.0
 
     def __post_init__(self):
         self.validate()
@@ -223,10 +234,15 @@ class Params:
             ("sleep_distance", num(self.sleep_distance) and self.sleep_distance > 0.0, "(0, inf)"),
             ("sleep_time", num(self.sleep_time) and self.sleep_time > 0.0, "(0, inf)"),
             ("wake_force", num(self.wake_force) and self.wake_force > 0.0, "(0, inf)"),
+            ("absorb_height", num(self.absorb_height) and self.absorb_height >= 0.0, "0 (off) or (0, inf) (d)"),
+            ("absorb_rate", num(self.absorb_rate) and self.absorb_rate >= 0.0, "[0, inf)"),
         ]
         for name, ok, valid in checks:
             if not ok:
                 raise _bad(name, getattr(self, name), valid)
+        if self.absorb_height > 0.0 and self.absorb_rate * self.dt > 0.5:
+            raise _bad("absorb_rate", self.absorb_rate,
+                       f"[0, {0.5 / self.dt:.4g}] for dt={self.dt:.4g} (explicit damping of the absorbing zone)")
         if self.tangential == "coulomb" and self.gamma_t is not None:
             # explicit viscous friction: rate 3.5 gamma_t (sphere tangential inertia 2/7 m_eff)
             if 3.5 * self.gamma_t * self.dt > 1.0:

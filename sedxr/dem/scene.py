@@ -277,6 +277,7 @@ class Scene:
         prm[K.P_GRAV], prm[K.P_CA], prm[K.P_DZ] = (1.0 if self.gravity else 0.0), self.ca, p.dz
         prm[K.P_PHIM] = p.mixing_phi_max
         prm[K.P_DSLEEP], prm[K.P_WAKEF] = p.sleep_distance, p.wake_force
+        prm[K.P_ABSH], prm[K.P_ABSC] = p.absorb_height, p.absorb_rate
         flg = np.zeros(K.N_FLG, np.int64)
         flg[K.F_CONTACTS] = int(self.contacts and self.n > 1)
         flg[K.F_GRAVITY] = int(self.gravity)

@@ -173,18 +173,24 @@ def test_deposit_conserves_total():
     assert np.sum(out * np.diff(sc.zf)) * 7.0 == pytest.approx(w.sum(), rel=1e-12)
 
 
-@pytest.fixture(scope="module")
-def moving_bed():
-    bed = dem.sediment_bed(2.65, 20.0, 0.6, length=20, layers=4, seed=2)
+def _moving_bed(**params):
+    bed = dem.sediment_bed(2.65, 20.0, 0.6, length=20, layers=4, seed=2, params=dem.Params(**params))
     bed.step(2000)  # let the strong flow set grains in motion
     return bed
 
 
-def test_momentum_bookkeeping(moving_bed):
+@pytest.fixture(scope="module")
+def moving_bed():
+    return _moving_bed()
+
+
+@pytest.mark.parametrize("absorb", [False, True], ids=["plain", "absorbing_bed"])
+def test_momentum_bookkeeping(moving_bed, absorb):
     """Discrete x-momentum budget of the column, exact to round-off (1e-10 relative):
     fluid momentum change = top stress impulse - wall stress impulse - drag impulse, and the
-    drag impulse given to the fluid equals the drag impulse on the grains."""
-    sc = moving_bed
+    drag impulse given to the fluid equals the drag impulse on the grains.  Also with the
+    absorbing bottom zone, whose damping is a force between grain and wall, not on the fluid."""
+    sc = _moving_bed(absorb_height=2.5, absorb_rate=300.0) if absorb else moving_bed
     nc = sc.params.fluid_interval
     sc.step((sc.ist[K.S_SUBSTEP] and nc - sc.ist[K.S_SUBSTEP]) or 0)
     h = np.diff(sc.zf)

@@ -39,8 +39,8 @@ from .fluid import camenen_drag, deposit, implicit_update, interp_u, march_mixin
 
 # prm
 P_DT, P_KN, P_GN, P_KT, P_GT, P_MU, P_SKIN, P_L, P_ZWALL, P_RHOF, P_NU, P_THETA, \
-    P_KAPPA, P_RC, P_MAXOV, P_GRAV, P_CA, P_DZ, P_PHIM, P_DSLEEP, P_WAKEF = range(21)
-N_PRM = 21
+    P_KAPPA, P_RC, P_MAXOV, P_GRAV, P_CA, P_DZ, P_PHIM, P_DSLEEP, P_WAKEF, P_ABSH, P_ABSC = range(23)
+N_PRM = 23
 # flg
 F_CONTACTS, F_GRAVITY, F_DRAG, F_FLUID, F_WALL, F_SPRING, F_NC, F_WEIGHT, F_NU, F_SLEEP, F_NQUIET = range(11)
 N_FLG = 11
@@ -101,9 +101,11 @@ def compute_forces(g, pr, wl, col, ctl, hp, advance_history):
     """Total force and torque on every awake grain at the current positions and velocities.
 
     Contacts (pairs and wall, :mod:`.contacts`), buoyant weight ``-m g~ z^`` (in code
-    units ``-m``), and drag (:func:`drag_force`) with ``u_x`` interpolated from the fluid
-    column (zero in still fluid).  Grains that do not move (glued, asleep) keep the drag of
-    the last fluid update (their velocity is zero and the column changes only then).
+    units ``-m``), drag (:func:`drag_force`) with ``u_x`` interpolated from the fluid
+    column (zero in still fluid), and in the absorbing bottom zone ``z < P_ABSH`` the
+    damping ``-m c (1 - z/P_ABSH)^2 v``, ``c = P_ABSC`` (docs/dem.md "Absorbing bed").
+    Grains that do not move (glued, asleep) keep the drag of the last fluid update (their
+    velocity is zero and the column changes only then).
     Velocity-dependent forces use the predicted velocity ``v + hp a`` (see
     :func:`.contacts.pair_forces`).  Sleeping grains whose contact force changed are put in
     ``g.wake`` (see :func:`wake_grains`).
@@ -166,6 +168,16 @@ def compute_forces(g, pr, wl, col, ctl, hp, advance_history):
             if awake_[i] != 1:
                 continue
             fz_[i] -= prm[P_GRAV] * math.pi * d_[i] ** 3 / 6.0
+    habs = prm[P_ABSH]
+    if habs > 0.0:
+        cabs = prm[P_ABSC]
+        for i in range(g.x.shape[0]):
+            if awake_[i] != 1 or z_[i] >= habs:
+                continue
+            r = 1.0 - z_[i] / habs
+            c = cabs * r * r * math.pi * d_[i] ** 3 / 6.0
+            fx_[i] -= c * (vx_[i] + hp * ax_[i])
+            fz_[i] -= c * (vz_[i] + hp * az_[i])
     return worst, wi, wj, nwake
 
 

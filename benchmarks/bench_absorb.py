@@ -1,0 +1,85 @@
+"""Cost where the grains move (issue 10): a thin absorbing bed, and the time step, against the full bed.
+
+    SEDXR_NUM_THREADS=1 python benchmarks/bench_absorb.py [--length 400] [--duration 400] [--theta 0.016]
+
+Saltation, s = 2000, Ga = 10 (kn = 30000, fluid_interval = 6, kicked start at Θ = 0.02 for 40 t,
+then 20 t at ``--theta`` before the measurement), in the configurations
+
+* ``full``: 12 rows, dt = t_c/50 (the reference);
+* ``thin``: 6 rows with the absorbing bottom zone (``Params(absorb_height=4.2,
+  absorb_rate=300)``: the four lower free rows damped, the top two free), dt = t_c/50;
+* ``thin, dt/25``: the same with dt = t_c/25 (and fluid_interval 3: the same fluid interval in time);
+* ``full, dt/25``: 12 rows with dt = t_c/25 (the time step alone).
+
+Each is an independent realisation (its own bed and history).  Printed: wall seconds per time
+unit and its ratio to ``full`` (measured in the same run), and Q, M, mu_b with their batch-means
+standard errors (10 batches), and the difference to ``full`` in combined standard errors.  The
+layer_impacts benchmark is the single-impact check of the absorbing zone.  Prints; asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from sedxr import analysis, dem
+
+CONFIGS = {
+    "full": dict(layers=12, params={}),
+    "thin": dict(layers=6, params={"absorb_height": 4.2, "absorb_rate": 300.0}),
+    "thin, dt/25": dict(layers=6, params={"absorb_height": 4.2, "absorb_rate": 300.0, "dt_fraction": 0.04,
+                                          "fluid_interval": 3}),
+    "full, dt/25": dict(layers=12, params={"dt_fraction": 0.04, "fluid_interval": 3}),
+}
+
+
+def saltation(length, layers, params, theta, seed=0):
+    p = dem.Params(**({"kn": 30000.0, "fluid_interval": 6} | params))
+    sc = dem.sediment_bed(2000.0, 10.0, 0.02, length=length, layers=layers, seed=seed, params=p)
+    dem.kick_surface(sc, 6.0)
+    dem.run(sc, 40.0, sample_every=2.0, progress=False)
+    sc.set_theta(theta)
+    dem.run(sc, 20.0, sample_every=2.0, progress=False)
+    return sc
+
+
+def batches(ds, n=10):
+    k = ds.sizes["time"] // n
+    rows = []
+    for b in range(n):
+        part = ds.isel(time=slice(b * k, (b + 1) * k)).mean("time")
+        rows.append((float(part.Q), float(part.M), float(analysis.mu_b(part))))
+    a = np.array(rows)
+    return a.mean(0), a.std(0, ddof=1) / np.sqrt(n)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--length", type=float, default=400.0)
+    ap.add_argument("--duration", type=float, default=400.0)
+    ap.add_argument("--theta", type=float, default=0.016)
+    ap.add_argument("--configs", nargs="*", default=list(CONFIGS), choices=list(CONFIGS))
+    a = ap.parse_args()
+    print(f"saltation s = 2000, Ga = 10, L = {a.length:g} d, Θ = {a.theta}, {a.duration:g} t measured")
+    print(f"{'config':>12} {'grains':>6} {'dt':>9} {'wall/t':>8} {'speed-up':>8} {'Q':>17} {'M':>17} {'mu_b':>13} "
+          f"{'dQ/σ':>5} {'dM/σ':>5} {'dmu/σ':>5}")
+    ref = None
+    for name in a.configs:
+        cfg = CONFIGS[name]
+        sc = saltation(a.length, cfg["layers"], cfg["params"], a.theta)
+        t0 = time.perf_counter()
+        ds = dem.run(sc, a.duration, sample_every=2.0, progress=False)
+        wall = (time.perf_counter() - t0) / a.duration
+        m, se = batches(ds)
+        if ref is None:
+            ref = (wall, m, se)
+        z = (m - ref[1]) / np.sqrt(se**2 + ref[2] ** 2) if name != a.configs[0] else np.zeros(3)
+        print(f"{name:>12} {sc.n:6d} {sc.params.dt:9.2e} {wall:8.3f} {ref[0] / wall:7.2f}x "
+              f"{m[0]:8.5f}+-{se[0]:.5f} {m[1]:8.5f}+-{se[1]:.5f} {m[2]:6.3f}+-{se[2]:.3f} "
+              f"{z[0]:5.1f} {z[1]:5.1f} {z[2]:5.1f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
