@@ -3,6 +3,7 @@
     python benchmarks/campaign_report.py examples/campaign_bedload [examples/campaign_saltation ...]
     python benchmarks/campaign_report.py examples/campaign_bedload --stages     # + per-stage layer table
     python benchmarks/campaign_report.py examples/campaign_bedload --refit      # + the model's parameters refitted
+    python benchmarks/campaign_report.py examples/campaign_bedload --archive datasets/simulated_thresholds
 
 Public API only, as a user would: every finished run of a ``dem.cessation`` sweep
 (:func:`sedxr.sweep.run`) is one series; its threshold is
@@ -11,7 +12,10 @@ time the manifest's.  Per condition (s, Ga, L) the seeds give the mean, the spre
 deviation / mean) and the ratio to the model with sphere drag.  ``--refit`` fits μ_b^o, α, β, γ
 and Z_Δ to the stages that entered the threshold fits (:func:`sedxr.analysis.refit_parameters`;
 eqs (7d), (7e) on the stages below 1.5 Θ_t^r of their series) and compares the model with the
-refitted and with the paper's parameters against the simulated thresholds.  Prints; asserts
+refitted and with the paper's parameters against the simulated thresholds.  ``--archive OUT``
+writes each finished series as a small summary (``campaign_thresholds.stage_summary``: no
+profiles) named ``<archive>_s<s>_Ga<Ga>_L<L>_seed<k>.nc`` into OUT, the format of
+``datasets/simulated_thresholds`` (:func:`sedxr.datasets.load_simulated`).  Prints; asserts
 nothing.
 """
 
@@ -19,14 +23,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
+from campaign_thresholds import stage_summary
 
 import sedxr
-from sedxr.analysis import model_comparison, refit_parameters, threshold_from_load
+from sedxr.analysis import ceased_stages, model_comparison, refit_parameters, threshold_from_load
+from sedxr.conventions import PAPER_REFERENCE
+from sedxr.io import write_netcdf
 from sedxr.threshold import ModelParameters
 
 
@@ -115,12 +123,58 @@ def refit_table(rows):
     return fit
 
 
+def archive_series(archive: Path, out: Path):
+    """Write every finished run of ``archive`` as a summary file into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    for point, wall, path in finished_runs(archive):
+        with xr.open_dataset(path) as d:
+            ds = d.load()
+        res = threshold_from_load(ds, m_err="M_sem", on_error="nan", levels=None)
+        gone = ceased_stages(ds)
+        q_first = float(ds.Q.sel(Theta=ds.Theta.max()))
+        spec = json.loads(ds.attrs["sedxr_sweep_spec"])
+        opts, prm = spec["options"], spec["options"]["params"]
+        name = f"{archive.name}_s{point['s']:g}_Ga{point['Ga']:g}_L{point['length']:g}_seed{point['seed']}"
+        sm = stage_summary(ds, res, m_min=0.0, q_min=float(ds.attrs["stop_ratio"]) * q_first,
+                           setup=wall - float(ds.stage_wall_time.sum()),
+                           theta_rt_model=float(ds.attrs["theta_rt_model"]))
+        sm.attrs = {
+            "title": f"sedxr simulated threshold series {name}: cessation protocol summary",
+            "series": name, "s": point["s"], "Ga": point["Ga"], "length": point["length"],
+            "layers": opts["scene"].get("layers", 10), "seed": point["seed"], "dt_fraction": prm["dt_fraction"],
+            "kn": prm["kn"], "e": prm["e"], "dt": float(ds.attrs["dt"]), "n_grains": int(ds.attrs["n_grains"]),
+            "stage_duration": float(ds.attrs["stage_duration"]), "sample_every": float(ds.attrs["sample_every"]),
+            "spin_theta": float(ds.attrs["spinup_theta"]), "spinup": float(ds.attrs["spinup"]),
+            "kick": float(ds.attrs["kick"]), "relax_fluid": int(ds.attrs["relax_fluid"]),
+            "column_height": float(opts["scene"].get("column_height", np.nan)),
+            "thetas_requested": list(opts["cessation"]["thetas"]), "theta_relative_to": ds.attrs["theta_relative_to"],
+            "stop_ratio": float(ds.attrs["stop_ratio"]), "m_min_frac": 0.0,
+            "group": archive.name, "varied": "seed" if point["seed"] else "baseline",
+            "notes": f"sweep run {path.name} of {archive.name} ({int(gone.sum())} ceased stage(s) left out of the fit)",
+            "hist_band": ds.attrs["hist_band"],
+            "fit": "threshold_from_load(ds, m_err='M_sem') (ceased stages, Q <= stop_ratio x the first stage's, "
+                   "left out)",
+            "units": "engine code units: length d, density rho_p, time sqrt(d/g~), g~ = (1 - 1/s) g; "
+                     "M in rho_p d; Theta is the Shields number",
+            "references": PAPER_REFERENCE,
+            "history": f"sedxr {sedxr.__version__} sedxr sweep (dem.cessation), summarised by "
+                       f"benchmarks/campaign_report.py --archive, {time.strftime('%Y-%m-%d')}",
+        }
+        write_netcdf(sm, out / f"{name}.nc")
+        print("wrote", out / f"{name}.nc")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("archives", nargs="+", type=Path)
     ap.add_argument("--stages", action="store_true", help="also the per-stage transport-layer table")
     ap.add_argument("--refit", action="store_true", help="also refit the model's parameters to the stages")
+    ap.add_argument("--archive", type=Path, help="write the finished series as summaries into this folder")
     a = ap.parse_args(argv)
+    if a.archive:
+        for arc in a.archives:
+            archive_series(arc, a.archive)
+        return
     rows = [r for arc in a.archives for r in series_rows(arc, a.stages or a.refit)]
     condition_table(rows)
     if a.stages:

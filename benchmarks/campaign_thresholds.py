@@ -247,22 +247,20 @@ def layer_table(ds):
     return mc
 
 
-def summary(sr: Series, root: Path = ROOT):
-    """Small Dataset: the series' steady loads, decays, fit, diagnostics and parameters."""
+def stage_summary(ds, res, *, m_min: float, q_min: float, setup: float, theta_rt_model: float):
+    """The small per-stage Dataset of a cessation series (no profiles): loads, decays, drift,
+    fit, transport-layer diagnostics, histograms and wall times.
+
+    ``ds`` is the series' stage averages (:func:`sedxr.dem.cessation`), ``res`` its threshold fit
+    (:func:`sedxr.analysis.threshold_from_load`); ``m_min``, ``q_min`` the fit's floors; ``setup``
+    the wall time of building and spinning up the bed.  Shared by this script's series and by
+    ``campaign_report.py --archive`` (sweep runs of the campaign).
+    """
     import xarray as xr
 
-    import sedxr
     from sedxr.analysis import steady_drift
-    from sedxr.conventions import PAPER_REFERENCE
 
-    ds, w = load_series(sr, root)
-    if ds is None:
-        return None
-    res, m_min = fit(ds, sr)
-    model = sedxr.rebound_threshold(sr.s, sr.Ga, drag="sphere")
     stage_wall = ds.stage_wall_time.values.astype(float)
-    # the bed's building, and the spin-up (wall.json's setup held both before the protocol timed it)
-    setup = (w["setup"] or 0.0) + float(np.nan_to_num(ds.attrs.get("spinup_wall_time", np.nan)))
     out = xr.Dataset(coords={"Theta": ds.Theta.values, "stage_time": ds.stage_time.values})
     out["Theta"].attrs = {"units": "1", "long_name": "Shields number of the stage"}
     out["stage_time"].attrs = dict(ds.stage_time.attrs)
@@ -298,7 +296,7 @@ def summary(sr: Series, root: Path = ROOT):
             out[v] = ("Theta", mc[v].reindex(Theta=ds.Theta.values).values.astype(float),
                       {"units": "1", "long_name": ln})
     except Exception as exc:  # diagnostics are optional; the thresholds are not
-        print(f"[{sr.name}] model_comparison failed: {exc!r}", file=sys.stderr)
+        print(f"model_comparison failed: {exc!r}", file=sys.stderr)
     scal = {
         "theta_rt": (float(res.theta_rt), "simulated rebound threshold (linear extrapolation of M to 0)"),
         "theta_rt_std": (float(res.theta_rt_std), "standard error of theta_rt (weighted fit, M_sem)"),
@@ -310,14 +308,30 @@ def summary(sr: Series, root: Path = ROOT):
         "dM_dTheta": (float(res.dM_dTheta), "slope of the fitted line M(Theta), in rho_p d"),
         "intercept": (float(res.intercept), "fitted M at Theta = 0, in rho_p d"),
         "m_min": (m_min, "load floor of the fit (stages with M <= m_min excluded), in rho_p d"),
-        "q_min": (float(res.attrs["q_min"]), "stages with mean Q <= q_min (ceased) excluded from the fit, "
-                                              "rho_p d sqrt(g~ d)"),
-        "theta_rt_model": (float(model.theta_rt), "analytical rebound threshold, drag='sphere'"),
+        "q_min": (q_min, "stages with mean Q <= q_min (ceased) excluded from the fit, rho_p d sqrt(g~ d)"),
+        "theta_rt_model": (theta_rt_model, "analytical rebound threshold, drag='sphere'"),
         "wall_time": (setup + float(np.nansum(stage_wall)), "wall time of the series (one core)"),
         "wall_time_setup": (setup, "wall time of bed building and spin-up"),
     }
     for k, (val, ln) in scal.items():
         out[k] = ((), val, {"units": "s" if k.startswith("wall") else "1", "long_name": ln})
+    return out
+
+
+def summary(sr: Series, root: Path = ROOT):
+    """Small Dataset: the series' steady loads, decays, fit, diagnostics and parameters."""
+    import sedxr
+    from sedxr.conventions import PAPER_REFERENCE
+
+    ds, w = load_series(sr, root)
+    if ds is None:
+        return None
+    res, m_min = fit(ds, sr)
+    model = sedxr.rebound_threshold(sr.s, sr.Ga, drag="sphere")
+    # the bed's building, and the spin-up (wall.json's setup held both before the protocol timed it)
+    setup = (w["setup"] or 0.0) + float(np.nan_to_num(ds.attrs.get("spinup_wall_time", np.nan)))
+    out = stage_summary(ds, res, m_min=m_min, q_min=float(res.attrs["q_min"]), setup=setup,
+                        theta_rt_model=float(model.theta_rt))
     out.attrs = {
         "title": f"sedxr simulated threshold series {sr.name}: cessation protocol summary",
         "series": sr.name, "s": sr.s, "Ga": sr.Ga, "length": sr.length, "layers": sr.layers,
