@@ -180,7 +180,7 @@ def _diagram(args):
 
 
 def _simulated_diagrams(out: Path) -> None:
-    """``sedxr diagram --simulated``: Figures 3, 4, 5, 8, 9 from the bundled simulated series."""
+    """``sedxr diagram --simulated``: Figures 2c, 3, 4, 5, 8, 9 from the bundled simulated series."""
     import matplotlib.pyplot as plt
 
     from ..io import write_netcdf
@@ -192,13 +192,16 @@ def _simulated_diagrams(out: Path) -> None:
             "figure5_simulated": (data["figure4_5"], transport.figure5),
             "figure8_simulated": (data["figure8"], simulated.simulated_figure8),
             "figure9_simulated": (data["figure9"], simulated.simulated_figure9)}
+    if "figure2c" in data:
+        draw["figure2c_simulated"] = (data["figure2c"], simulated.simulated_figure2c)
     for name, (ds, fn) in draw.items():
         write_netcdf(ds, out / f"{name}.nc")
         fig = np.ravel(fn(ds))[0].figure
         _save(fig, out / f"{name}.png")
         plt.close(fig)
         print(f"wrote {out / name}.nc, {out / name}.png")
-    print("not drawn: Figure 2c (no engine runs at the conditions of Creyssels 2009 / Ho 2011 exist)")
+    if "figure2c" not in data:
+        print("not drawn: Figure 2c (no engine runs at the conditions of Creyssels 2009 / Ho 2011 are bundled)")
 
 
 def add_commands(subparsers) -> None:

@@ -1,10 +1,11 @@
-"""The paper's simulation figures (3, 4, 5, 8, 9) from sedxr's own simulated series.
+"""The paper's simulation figures (2c, 3, 4, 5, 8, 9) from sedxr's own simulated series.
 
 Data: :func:`sedxr.datasets.load_simulated` (the bundled cessation summaries of
-``benchmarks/campaign_thresholds.py``: stage averages and decays, no profiles; the series
-at the paper's 1181 d also the near-bed v_x histogram of every stage, for Figure 9).
-Figure 2c needs engine runs at the conditions of Creyssels et al. (2009) and Ho et al.
-(2011), which the summaries do not hold.
+``benchmarks/campaign_thresholds.py`` and ``benchmarks/campaign_report.py``: stage averages
+and decays, no profiles; most also the near-bed v_x histogram of every stage, for Figure 9).
+Figure 2c takes the series of ``examples/figure2c_saltation.toml`` (group
+``"figure2c_saltation"``: the engine at the conditions of Creyssels et al. 2009 and Ho et al.
+2011) beside those measurements.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ import xarray as xr
 from ..conventions import PAPER_REFERENCE
 from ..meta import __version__
 
-__all__ = ["simulated_figure_data", "simulated_figure3", "simulated_figure8", "simulated_figure9"]
+__all__ = ["simulated_figure_data", "simulated_figure2c", "simulated_figure3", "simulated_figure8",
+           "simulated_figure9"]
 
 
 def simulated_figure_data(name: str = "simulated_thresholds", *, drag: str = "sphere") -> dict[str, xr.Dataset]:
@@ -39,7 +41,10 @@ def simulated_figure_data(name: str = "simulated_thresholds", *, drag: str = "sp
         stages), its errors, the fit and the decays ``M_t`` over ``stage_time``;
         ``"figure9"``: the near-bed distribution ``p_vx`` of v_x/sqrt(ĝ d) (``vx_hat``) of
         every stage of the series with histograms (:func:`sedxr.analysis.velocity_distribution`),
-        on ``(series, Theta, vx_bin)``, with each series' Θ_t^r and the model's.
+        on ``(series, Theta, vx_bin)``, with each series' Θ_t^r and the model's;
+        ``"figure2c"``: the simulated ``Q_star`` = Q/(ρ_p d sqrt((s-1) g d)) of every stage of the
+        Figure 2c series (``sim``, Θ) and the measured ``meas_Q_star`` with its error bounds
+        (``meas``), absent when no such series is bundled.
     """
     from ..analysis import load, model_comparison, threshold_from_load
     from ..datasets import load_simulated
@@ -73,11 +78,45 @@ def simulated_figure_data(name: str = "simulated_thresholds", *, drag: str = "sp
     f8 = xr.Dataset({"M": m, "M_sem": ds["M_sem"], "used": used, "theta_rt": fit["theta_rt"],
                      "theta_rt_std": fit["theta_rt_std"], "dM_dTheta": fit["dM_dTheta"],
                      "intercept": fit["intercept"], "M_t": ds["M_t"], "stage_time": ds["stage_time"]})
-    f9 = _figure9_data(drag)
-    for d in (cmp, f8, f9):
-        d.attrs.update({"source": ds.attrs["source"], "references": PAPER_REFERENCE,
-                        "history": f"sedxr {__version__} plot.simulated_figure_data({name!r})"})
-    return {"figure3": f3, "figure4_5": cmp, "figure8": f8, "figure9": f9}
+    out = {"figure3": f3, "figure4_5": cmp, "figure8": f8, "figure9": _figure9_data(drag)}
+    f2c = _figure2c_data()
+    if f2c is not None:
+        out["figure2c"] = f2c
+    for key in ("figure4_5", "figure8", "figure9", "figure2c"):
+        if key in out:
+            out[key].attrs.update({"source": ds.attrs["source"], "references": PAPER_REFERENCE,
+                                   "history": f"sedxr {__version__} plot.simulated_figure_data({name!r})"})
+    return out
+
+
+FIGURE2C_GROUP = "figure2c_saltation"
+FIGURE2C_DATA = ("creyssels2009", "ho2011")
+
+
+def _figure2c_data() -> xr.Dataset | None:
+    """Simulated and measured aeolian Q*(Θ) at the conditions of Creyssels 2009 and Ho 2011."""
+    from ..datasets import load_dataset, load_simulated
+
+    every = load_simulated("simulated_thresholds_all")
+    keep = np.asarray(every["group"].values == FIGURE2C_GROUP)
+    if not keep.any():
+        return None
+    sim = every.isel(series=keep)
+    q_star = (sim["Q"] / np.sqrt(sim["s"])).assign_attrs(
+        units="1", long_name="simulated transport rate Q/(rho_p d sqrt((s-1) g d))")
+    out = xr.Dataset({"Q_star": q_star.rename(series="sim"), "theta_rt": sim["theta_rt"].rename(series="sim")})
+    out = out.assign_coords(sim_s=("sim", sim["s"].values), sim_Ga=("sim", sim["Ga"].values))
+    rows = []
+    for name in FIGURE2C_DATA:
+        m = load_dataset(name)
+        rows.append(xr.Dataset({v: ("meas_point", m[v].values.astype(float))
+                                for v in ("Theta", "Theta_lo", "Theta_hi", "Q_star", "Q_star_lo", "Q_star_hi",
+                                          "s", "Ga")}).assign(dataset=("meas_point", [name] * m.sizes["sample"])))
+    meas = xr.concat(rows, "meas_point")
+    for v in meas.data_vars:
+        out[f"meas_{v}"] = meas[v]
+    out["meas_Q_star"].attrs = {"units": "1", "long_name": "measured Q_vol/(d sqrt((s-1) g d))"}
+    return out
 
 
 def _figure9_data(drag: str) -> xr.Dataset:
@@ -172,3 +211,26 @@ def simulated_figure9(f9: xr.Dataset, axes=None):
         axes[j].set_title(f"{str(one.series.values)}: s = {float(one.s):g}, Ga = {float(one.Ga):g}\n"
                           f"Θ_t^r = {float(one.theta_rt):.4f} (model {float(one.theta_rt_model):.4f})", fontsize=8)
     return axes
+
+
+def simulated_figure2c(f2c: xr.Dataset, ax=None):
+    """Figure 2c: the engine's aeolian Q*(Θ) at the measurements' conditions, beside them.
+
+    Filled symbols: each stage of the simulated series (one per condition); open symbols with
+    error bars: the measurements of Creyssels et al. (2009) and Ho et al. (2011).
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(4.6, 3.8), layout="constrained")
+    for j, name in enumerate(FIGURE2C_DATA):
+        sel = f2c["meas_dataset"] == name
+        th, q = f2c["meas_Theta"].where(sel, drop=True), f2c["meas_Q_star"].where(sel, drop=True)
+        lo, hi = f2c["meas_Q_star_lo"].where(sel, drop=True), f2c["meas_Q_star_hi"].where(sel, drop=True)
+        ax.errorbar(th, q, yerr=[q - lo, hi - q], fmt="os"[j], mfc="none", color=f"C{j}",
+                    label=f"{name} (measured)")
+        ax.plot(f2c["Theta"], f2c["Q_star"].isel(sim=j), "os"[j] + "-", color=f"C{j}",
+                label=f"sedxr, s = {float(f2c.sim_s[j]):.0f}, Ga = {float(f2c.sim_Ga[j]):.1f}")
+    ax.set(xlabel="Θ", ylabel="Q / (ρ_p d √((s-1) g d))", xlim=(0, None), ylim=(0, None))
+    ax.legend(fontsize=7)
+    return ax

@@ -8,6 +8,7 @@ can be compared with :func:`~sedxr.rebound_threshold` in their regimes.
 from __future__ import annotations
 
 import numpy as np
+import xarray as xr
 
 from .model import Drag, ModelParameters, Values, drag_coefficients
 
@@ -114,8 +115,12 @@ def minimum_threshold(s: Values, *, mu_b: Values = None, params: ModelParameters
 
 
 def _solve_y_plus_2lny(c: Values) -> Values:
-    """Solve y + 2 ln y = c for y > 0 (the left side increases strictly; Newton from y = max(c, 1))."""
-    c = np.asarray(c, dtype=np.float64)
+    """Solve y + 2 ln y = c for y > 0 (the left side increases strictly; Newton from y = max(c, 1)).
+
+    A DataArray ``c`` stays one (numpy's ufuncs keep its labels); anything else becomes float64.
+    """
+    if not isinstance(c, xr.DataArray):
+        c = np.asarray(c, dtype=np.float64)
     y = np.maximum(c, 1.0)
     for _ in range(100):
         step = (y + 2.0 * np.log(y) - c) / (1.0 + 2.0 / y)
@@ -147,11 +152,9 @@ def rough_saltation_threshold(s: Values, *, mu_b: Values = None, drag: Drag = "n
 
     Returns
     -------
-    numpy float or ndarray, [1]
-        The threshold Shields number of the limit, broadcast over the inputs.  The solve of
-        y + 2 ln y runs on plain numpy arrays, so the labels of a DataArray ``s`` are not
-        kept; the result is a DataArray only through a DataArray ``mu_b``, which must then
-        span every dimension of the result.
+    float, array or DataArray, [1]
+        The threshold Shields number of the limit, broadcast over the inputs: a DataArray if
+        ``s`` or ``mu_b`` is one, else a numpy float or ndarray.
 
     Examples
     --------

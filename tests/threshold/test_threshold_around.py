@@ -95,6 +95,16 @@ def test_rough_saltation_limit_eqs_22_23():
     assert th == pytest.approx(rhs, rel=1e-13)
 
 
+def test_rough_saltation_limits_keep_dataarray_labels():
+    """A labelled s gives labelled limits, equal to the plain-array values."""
+    s = xr.DataArray([1e2, 2e3, 1e5], dims="s", coords={"s": [1e2, 2e3, 1e5]}, name="s")
+    for func in (A.rough_saltation_threshold, A.rough_saltation_thickness):
+        out = func(s)
+        assert isinstance(out, xr.DataArray) and out.dims == ("s",)
+        np.testing.assert_array_equal(out["s"].values, s.values)
+        np.testing.assert_allclose(out.values, func(s.values), rtol=1e-15)
+
+
 def test_minimum_estimate_eq_21_and_location_eq_24():
     Ga = np.geomspace(1e-2, 1e6, 2001)
     for s in (10.0, 1e3, 1e5, 1e7):
