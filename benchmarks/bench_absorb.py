@@ -23,6 +23,7 @@ import argparse
 import time
 
 import numpy as np
+from bench_sleep import saltation
 
 from sedxr import analysis, dem
 
@@ -33,16 +34,6 @@ CONFIGS = {
                                           "fluid_interval": 3}),
     "full, dt/25": dict(layers=12, params={"dt_fraction": 0.04, "fluid_interval": 3}),
 }
-
-
-def saltation(length, layers, params, theta, seed=0):
-    p = dem.Params(**({"kn": 30000.0, "fluid_interval": 6} | params))
-    sc = dem.sediment_bed(2000.0, 10.0, 0.02, length=length, layers=layers, seed=seed, params=p)
-    dem.kick_surface(sc, 6.0)
-    dem.run(sc, 40.0, sample_every=2.0, progress=False)
-    sc.set_theta(theta)
-    dem.run(sc, 20.0, sample_every=2.0, progress=False)
-    return sc
 
 
 def batches(ds, n=10):
@@ -68,7 +59,7 @@ def main():
     ref = None
     for name in a.configs:
         cfg = CONFIGS[name]
-        sc = saltation(a.length, cfg["layers"], cfg["params"], a.theta)
+        sc = saltation(a.length, cfg["layers"], theta=a.theta, params=cfg["params"])
         t0 = time.perf_counter()
         ds = dem.run(sc, a.duration, sample_every=2.0, progress=False)
         wall = (time.perf_counter() - t0) / a.duration

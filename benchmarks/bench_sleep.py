@@ -21,13 +21,16 @@ from sedxr import dem
 from sedxr.dem.kernels import stepper as K
 
 
-def saltation(length, layers=12, seed=0, spinup=40.0):
-    p = dem.Params(kn=30000.0, fluid_interval=6)
+def saltation(length, layers=12, seed=0, spinup=40.0, theta=0.0105, params=None):
+    """s = 2000, Ga = 10: kicked start at Θ = 0.02 for ``spinup``, then 20 t at ``theta``.
+
+    ``params``: changes to the campaign's Params(kn=30000, fluid_interval=6).
+    """
+    p = dem.Params(**({"kn": 30000.0, "fluid_interval": 6} | (params or {})))
     sc = dem.sediment_bed(2000.0, 10.0, 0.02, length=length, layers=layers, seed=seed, params=p)
-    m = (~sc.glued) & (sc.z > sc.bed_top - 1.5)
-    sc.vx[m], sc.vz[m] = 6.0, 1.8
+    dem.kick_surface(sc, 6.0)
     dem.run(sc, spinup, sample_every=2.0, progress=False)
-    sc.set_theta(0.0105)
+    sc.set_theta(theta)
     dem.run(sc, 20.0, sample_every=2.0, progress=False)
     return sc
 
