@@ -1,0 +1,60 @@
+"""A thin absorbing bed against the full bed in saltation: the transport statistics agree (slow).
+
+Issue 10, "cost where the grains move": s = 2000, Ga = 10, Θ = 0.016, L = 200 d, kicked start
+(benchmarks/bench_sleep.py's scene), 12 rows against 6 rows with the absorbing zone of
+docs/dem.md "Absorbing bed" (absorb_height = 4.2 d, absorb_rate = 300).  The two are independent
+realisations, so Q, M and mu_b are compared by their batch-means errors (10 batches each; the
+difference over its combined error follows Student's t with ~18 degrees of freedom): within
+3.5 combined standard errors (0.25 % by chance).  The profiles rho(z - z_r) and <v_x>(z - z_r)
+above the bed surface: fewer than 5 % of the bins beyond 4 errors.
+"""
+
+import numpy as np
+import pytest
+
+from sedxr import analysis, dem
+
+pytestmark = pytest.mark.slow
+
+ABSORB = {"absorb_height": 4.2, "absorb_rate": 300.0}
+
+
+def _saltation(layers, params):
+    p = dem.Params(kn=30000.0, fluid_interval=6, **params)
+    sc = dem.sediment_bed(2000.0, 10.0, 0.02, length=200, layers=layers, params=p)
+    dem.kick_surface(sc, 6.0)
+    dem.run(sc, 40.0, sample_every=2.0, progress=False)
+    sc.set_theta(0.016)
+    dem.run(sc, 30.0, sample_every=2.0, progress=False)
+    return sc
+
+
+def _batches(ds, n=10):
+    k = ds.sizes["time"] // n
+    rows, rho, vx = [], [], []
+    heights = np.arange(0.025, 40.0, 0.5)  # above the bed surface, 0.5 d bins
+    for b in range(n):
+        part = ds.isel(time=slice(b * k, (b + 1) * k)).mean("time")
+        zr = float(analysis.bed_surface(part))
+        rows.append((float(part.Q), float(part.M), float(analysis.mu_b(part, z_r=zr))))
+        prof = part[["rho", "rho_vx"]].coarsen(z=10, boundary="trim").mean()
+        prof = prof.assign_coords(z=prof.z - zr).interp(z=heights)
+        rho.append(prof.rho.values)
+        vx.append((prof.rho_vx / prof.rho).where(prof.rho > 1e-4).values)
+    out = {}
+    for key, a in (("scalars", np.array(rows)), ("rho", np.array(rho)), ("vx", np.array(vx))):
+        out[key] = (np.nanmean(a, 0), np.nanstd(a, 0, ddof=1) / np.sqrt(n))
+    return out
+
+
+def test_thin_absorbing_bed_gives_the_transport_of_the_full_bed():
+    full = _batches(dem.run(_saltation(12, {}), 300.0, sample_every=2.0, progress=False))
+    thin = _batches(dem.run(_saltation(6, ABSORB), 300.0, sample_every=2.0, progress=False))
+    (mf, sf), (mt, st) = full["scalars"], thin["scalars"]
+    z = (mt - mf) / np.sqrt(sf**2 + st**2)
+    assert np.all(np.abs(z) < 3.5), dict(zip(("Q", "M", "mu_b"), z, strict=True))
+    for key in ("rho", "vx"):
+        (a, ea), (b, eb) = full[key], thin[key]
+        ok = np.isfinite(a) & np.isfinite(b) & (ea + eb > 0)
+        far = np.abs(a - b)[ok] > 4.0 * np.sqrt(ea**2 + eb**2)[ok]
+        assert far.mean() < 0.05, (key, far.mean())
