@@ -280,7 +280,7 @@ def stage_summary(ds, res, *, m_min: float, q_min: float, setup: float, theta_rt
                    {"units": "1", "long_name": "stage used in the fit (1) or excluded (0)"})
     out["stage_wall_time"] = ("Theta", stage_wall, {"units": "s", "long_name": "wall time of the stage (one core)"})
     if "vx_count" in ds:  # the near-bed v_x histogram of each stage (Figure 9)
-        out = out.assign_coords(vx_bin=ds.vx_bin)
+        out = out.assign_coords(vx_bin=("vx_bin", ds.vx_bin.values, dict(ds.vx_bin.attrs)))
         out["vx_count"] = (("Theta", "vx_bin"), ds.vx_count.values, dict(ds.vx_count.attrs))
     try:
         mc = layer_table(ds)

@@ -394,7 +394,8 @@ def load_simulated(name: str = "simulated_thresholds") -> xr.Dataset:
             raise ValueError(f"{name}: two series at one (s, Ga) in {stems}; use combine = 'series'")
         out = xr.merge(parts, join="outer", compat="no_conflicts", combine_attrs="drop_conflicts")
     else:
-        out = xr.concat(parts, dim="series", join="outer", combine_attrs="drop_conflicts")
+        # coords="minimal": the v_x bins (Figure 9) exist only in the series that kept histograms
+        out = xr.concat(parts, dim="series", join="outer", coords="minimal", combine_attrs="drop_conflicts")
     assert isinstance(out, xr.Dataset)
     for key, text in (("s", "density ratio rho_p/rho_f"), ("Ga", "Galileo number sqrt((s-1) g d^3)/nu")):
         out[key].attrs = {"long_name": text, "units": "1"}

@@ -31,11 +31,14 @@ def test_figure_data_are_the_fits_of_the_bundled_series():
     assert float(f8.M.sel(s=1.1, Ga=20.0, Theta=0.084)) == 0.0  # the ceased stage: no load
     # Figure 9: the series that kept their histograms, each stage's distribution normalised
     f9 = data["figure9"]
-    assert set(f9.series.values) == {"s2000_Ga10_L1181", "s2000_Ga10_L1181_seed1"}
+    assert "s2000_Ga10_L1181" in set(f9.series.values)   # the paper's domain, seed 0
+    assert {(float(s), float(g)) for s, g in zip(f9.s.values, f9.Ga.values, strict=True)} <= {(2000.0, 10.0),
+                                                                                             (1.1, 20.0)}
     dv = f9.vx_hat.diff("vx_bin").mean("vx_bin")
     norm = (f9.p_vx * dv).sum("vx_bin").where(f9.n_samples > 0)
     np.testing.assert_allclose(norm.stack(k=("series", "Theta")).dropna("k").values, 1.0, rtol=1e-9)
-    model = float(rebound_threshold(2000.0, 10.0, drag="sphere").theta_rt)
+    model = [float(rebound_threshold(float(s), float(g), drag="sphere").theta_rt)
+             for s, g in zip(f9.s.values, f9.Ga.values, strict=True)]
     np.testing.assert_allclose(f9.theta_rt_model.values, model, rtol=1e-12)
 
 

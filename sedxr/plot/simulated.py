@@ -40,8 +40,9 @@ def simulated_figure_data(name: str = "simulated_thresholds", *, drag: str = "sp
         that entered the threshold fits; ``"figure8"``: the load ``M`` (M = 0 at ceased
         stages), its errors, the fit and the decays ``M_t`` over ``stage_time``;
         ``"figure9"``: the near-bed distribution ``p_vx`` of v_x/sqrt(ĝ d) (``vx_hat``) of
-        every stage of the series with histograms (:func:`sedxr.analysis.velocity_distribution`),
-        on ``(series, Theta, vx_bin)``, with each series' Θ_t^r and the model's;
+        every stage at the paper's conditions (s, Ga) = (2000, 10) and (1.1, 20), one series each
+        (:func:`sedxr.analysis.velocity_distribution`), on ``(series, Theta, vx_bin)``, with each
+        series' Θ_t^r and the model's;
         ``"figure2c"``: the simulated ``Q_star`` = Q/(ρ_p d sqrt((s-1) g d)) of every stage of the
         Figure 2c series (``sim``, Θ) and the measured ``meas_Q_star`` with its error bounds
         (``meas``), absent when no such series is bundled.
@@ -119,8 +120,13 @@ def _figure2c_data() -> xr.Dataset | None:
     return out
 
 
+FIGURE9_CONDITIONS = ((2000.0, 10.0), (1.1, 20.0))
+"""The paper's Figure 9: saltation in air (a) and turbulent bedload (b)."""
+
+
 def _figure9_data(drag: str) -> xr.Dataset:
-    """Near-bed v_x distributions of the archived series that kept their histograms."""
+    """Near-bed v_x distributions at the paper's two Figure 9 conditions, from the series that
+    kept their histograms (per condition the largest domain, then the lowest seed)."""
     from ..analysis import velocity_distribution
     from ..datasets import load_simulated
     from ..threshold import rebound_threshold
@@ -128,8 +134,13 @@ def _figure9_data(drag: str) -> xr.Dataset:
     every = load_simulated("simulated_thresholds_all")
     if "vx_count" not in every:
         raise ValueError("no archived series holds the near-bed v_x histograms (vx_count) of Figure 9")
-    have = every["vx_count"].fillna(0.0).sum(("Theta", "vx_bin")) > 0
-    sel = every.sel(series=have.values)
+    have = (every["vx_count"].fillna(0.0).sum(("Theta", "vx_bin")) > 0).values
+    pick = []
+    for s, ga in FIGURE9_CONDITIONS:  # per condition: the largest domain, then the lowest seed
+        cands = [i for i in np.nonzero(have)[0] if float(every.s[i]) == s and float(every.Ga[i]) == ga]
+        if cands:
+            pick.append(max(cands, key=lambda i: (float(every.length[i]), -float(every.seed[i]))))
+    sel = every.isel(series=pick)
     vd = velocity_distribution(sel[["vx_count"]].assign_coords(s=sel["s"]))
     model = rebound_threshold(sel["s"], sel["Ga"], drag=drag).theta_rt
     out = vd.assign(theta_rt=sel["theta_rt"], theta_rt_model=model.reset_coords(drop=True).assign_attrs(
