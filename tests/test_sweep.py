@@ -505,6 +505,22 @@ def test_plan_is_deterministic_and_normalises_numbers():
     assert [p["spec"]["point"]["Theta"] for p in sweep.plan(cfg)] == [0.1, 0.2, 0.3]
 
 
+def test_params_added_later_leave_the_run_keys_of_older_archives_unchanged():
+    """The examples/campaign_bedload archive was written before Params had absorb_height and
+    absorb_rate: at their defaults they stay out of the spec, so its first run keeps its key;
+    set, they enter the spec and make another run."""
+    runs = sweep.plan(Path(__file__).parents[1] / "examples" / "campaign_bedload.toml")
+    assert runs[0]["key"] == "3b9b8ab78875"  # the key recorded in the committed archive's manifest
+    assert not set(dem.params.LATE_FIELDS) & set(runs[0]["spec"]["options"]["params"])
+    cfg = config(thetas=(0.1,))
+    plain = sweep.plan(cfg)[0]
+    cfg["params"] = {"absorb_height": 2.5}
+    damped = sweep.plan(cfg)[0]
+    assert damped["spec"]["options"]["params"]["absorb_height"] == 2.5 and damped["key"] != plain["key"]
+    cfg["params"] = {"absorb_height": 0.0, "absorb_rate": 100.0}   # the defaults: the plain run
+    assert sweep.plan(cfg)[0]["key"] == plain["key"]
+
+
 def test_a_second_driver_on_the_same_archive_is_refused(tmp_path):
     archive = tmp_path / "archive"
     archive.mkdir()

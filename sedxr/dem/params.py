@@ -78,6 +78,12 @@ def _bad(name, value, valid):
     return ValueError(f"parameter {name}={value!r} is invalid: valid range is {valid}")
 
 
+LATE_FIELDS = ("absorb_height", "absorb_rate")
+"""Params fields added after sweep archives were first written.  At their defaults they give the
+engine as it was before them (bitwise), so a sweep leaves them out of a run's normalised spec, and
+with it out of the run's key: archives written before they existed resume unchanged."""
+
+
 @dataclass(frozen=True)
 class Params:
     """Numerical and contact parameters of the DEM-RANS engine (code units, see module doc).

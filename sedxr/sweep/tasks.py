@@ -14,6 +14,7 @@ import xarray as xr
 
 from .. import dem
 from ..dem import Params
+from ..dem.params import LATE_FIELDS
 from ..dem.protocol import validate_cessation
 from ..dem.runner import window_count
 from ..dem.scene import stable_fluid_interval
@@ -77,7 +78,7 @@ def _validate_scene_params(options: dict, grid_keys: tuple, provided: tuple = ()
         p = Params(**norm)
     except (ValueError, TypeError) as err:
         raise ConfigError(f"[params] {err}") from err
-    out_params = p.to_dict()
+    out_params = {k: v for k, v in p.to_dict().items() if not (k in LATE_FIELDS and v == defaults[k])}
     if params.get("fluid_interval") == AUTO:
         out_params["fluid_interval"] = AUTO
     return out_scene, out_params
