@@ -26,7 +26,7 @@ from sedxr.datasets import dataset_path, list_datasets, list_unbundled, load_dat
 
 NAMES = ["creyssels2009", "ho2011", "buffington_montgomery1997", "meyer_peter_muller1948"]
 AEOLIAN = ["creyssels2009", "ho2011"]
-SIMULATED = ["simulated_thresholds", "simulated_thresholds_all"]
+SIMULATED = ["simulated_thresholds", "simulated_thresholds_all", "simulated_campaign"]
 UNBUNDLED = [
     "yalin_karahan1979",
     "bagnold1937",

@@ -53,3 +53,16 @@ def test_cli_writes_png_and_netcdf(tmp_path):
         with xr.open_dataset(out / f"{n}.nc") as ds:
             assert "references" in ds.attrs
     assert "not drawn: Figure 2c" in r.stdout and "Figure 9" not in r.stdout.split("not drawn")[1]
+
+
+def test_campaign_set_gives_every_condition_with_a_threshold():
+    """The campaign's grid (one series per condition): every finite simulated threshold becomes a
+    star of Figure 3, and a condition whose transport stopped before a fit (NaN) is left out."""
+    data = simulated.simulated_figure_data("simulated_campaign")
+    ds = load_simulated("simulated_campaign")
+    fit = threshold_from_load(ds, m_err="M_sem", levels=None, on_error="nan")
+    finite = fit.theta_rt.stack(c=("s", "Ga")).dropna("c")
+    f3 = data["figure3"]
+    assert f3.sizes["sim"] == finite.sizes["c"] >= 6
+    assert sorted(zip(f3.sim_s.values.tolist(), f3.sim_Ga.values.tolist(), strict=True)) == sorted(
+        (float(s), float(g)) for s, g in finite.c.values)

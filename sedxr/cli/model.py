@@ -143,7 +143,7 @@ def _diagram(args):
     table = preset_thresholds(d=np.asarray(args.d, dtype=float))  # checks --d before any figure is made
     out = Path(args.out)
     if args.simulated:
-        _simulated_diagrams(out)
+        _simulated_diagrams(out, args.simulated)
         return
     written = []
     figures = [
@@ -179,14 +179,14 @@ def _diagram(args):
         print(f"wrote {out / name}")
 
 
-def _simulated_diagrams(out: Path) -> None:
-    """``sedxr diagram --simulated``: Figures 2c, 3, 4, 5, 8, 9 from the bundled simulated series."""
+def _simulated_diagrams(out: Path, name: str) -> None:
+    """``sedxr diagram --simulated [NAME]``: Figures 2c, 3, 4, 5, 8, 9 from a bundled simulated set."""
     import matplotlib.pyplot as plt
 
     from ..io import write_netcdf
     from ..plot import simulated, transport
 
-    data = simulated.simulated_figure_data()
+    data = simulated.simulated_figure_data(name)
     draw = {"figure3_simulated": (data["figure3"], simulated.simulated_figure3),
             "figure4_simulated": (data["figure4_5"], transport.figure4),
             "figure5_simulated": (data["figure4_5"], transport.figure5),
@@ -202,6 +202,9 @@ def _simulated_diagrams(out: Path) -> None:
         print(f"wrote {out / name}.nc, {out / name}.png")
     if "figure2c" not in data:
         print("not drawn: Figure 2c (no engine runs at the conditions of Creyssels 2009 / Ho 2011 are bundled)")
+
+
+SIMULATED_GRIDS = ("simulated_thresholds", "simulated_campaign")
 
 
 def add_commands(subparsers) -> None:
@@ -251,6 +254,9 @@ def add_commands(subparsers) -> None:
     g.add_argument("--c-coh", dest="c_coh", type=finite_float, default=0.1,
                    help="c_coh of the cohesive curves of Figure 3 and the planetary figure (default 0.1, "
                         "sedxr's choice: the paper does not give its value)")
-    g.add_argument("--simulated", action="store_true",
-                   help="instead: Figures 3, 4, 5, 8, 9 from sedxr's bundled simulated thresholds beside the model")
+    g.add_argument("--simulated", nargs="?", const="simulated_thresholds", default=None, metavar="SET",
+                   choices=SIMULATED_GRIDS,
+                   help="instead: Figures 2c, 3, 4, 5, 8, 9 from sedxr's bundled simulated thresholds beside the "
+                        "model; SET: simulated_thresholds (default: the showcase conditions) or simulated_campaign "
+                        "(one series per condition of the campaign)")
     g.set_defaults(func=_diagram)

@@ -154,10 +154,13 @@ def simulated_figure3(f3: xr.Dataset, ax=None):
     from .diagrams import validation_diagram
 
     ax = validation_diagram(f3, ax=ax)
+    lines: dict = {}  # one model line per simulated s
     for i in range(f3.sizes["sim"]):
         s, ga = float(f3.sim_s[i]), float(f3.sim_Ga[i])
-        (ln,) = ax.plot(f3["Ga"], f3.sim_model_line.isel(sim=i), ":", lw=1,
-                        label=f"model, spheres, s = {s:g}")
+        if s not in lines:
+            (lines[s],) = ax.plot(f3["Ga"], f3.sim_model_line.isel(sim=i), ":", lw=1,
+                                  label=f"model, spheres, s = {s:g}")
+        ln = lines[s]
         ax.errorbar([ga], [float(f3.sim_theta_rt[i])], yerr=[float(f3.sim_theta_rt_std[i])], fmt="*", ms=11,
                     color=ln.get_color(), mec="k", label=f"sedxr simulation, s = {s:g}, Ga = {ga:g}")
     ax.legend(fontsize=6, loc="best")
