@@ -137,7 +137,8 @@ def archive_series(archive: Path, out: Path):
         name = f"{archive.name}_s{point['s']:g}_Ga{point['Ga']:g}_L{point['length']:g}_seed{point['seed']}"
         sm = stage_summary(ds, res, m_min=0.0, q_min=float(ds.attrs["stop_ratio"]) * q_first,
                            setup=wall - float(ds.stage_wall_time.sum()),
-                           theta_rt_model=float(ds.attrs["theta_rt_model"]))
+                           theta_rt_model=float(sedxr.rebound_threshold(point["s"], point["Ga"],
+                                                                        drag="sphere").theta_rt))
         sm.attrs = {
             "title": f"sedxr simulated threshold series {name}: cessation protocol summary",
             "series": name, "s": point["s"], "Ga": point["Ga"], "length": point["length"],
@@ -147,7 +148,8 @@ def archive_series(archive: Path, out: Path):
             "spin_theta": float(ds.attrs["spinup_theta"]), "spinup": float(ds.attrs["spinup"]),
             "kick": float(ds.attrs["kick"]), "relax_fluid": int(ds.attrs["relax_fluid"]),
             "column_height": float(opts["scene"].get("column_height", np.nan)),
-            "thetas_requested": list(opts["cessation"]["thetas"]), "theta_relative_to": ds.attrs["theta_relative_to"],
+            "thetas_requested": list(opts["cessation"]["thetas"]),
+            "theta_relative_to": ds.attrs.get("theta_relative_to", "absolute"),
             "stop_ratio": float(ds.attrs["stop_ratio"]), "m_min_frac": 0.0,
             "group": archive.name, "varied": "seed" if point["seed"] else "baseline",
             "notes": f"sweep run {path.name} of {archive.name} ({int(gone.sum())} ceased stage(s) left out of the fit)",

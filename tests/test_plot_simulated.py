@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 import xarray as xr
 
 from sedxr.analysis import threshold_from_load
@@ -47,12 +48,12 @@ def test_cli_writes_png_and_netcdf(tmp_path):
     r = subprocess.run([sys.executable, "-m", "sedxr", "diagram", "--simulated", "--out", str(out)],
                        capture_output=True, text=True, check=True)
     names = ["figure3_simulated", "figure4_simulated", "figure5_simulated", "figure8_simulated",
-             "figure9_simulated"]
+             "figure9_simulated", "figure2c_simulated"]
     for n in names:
         assert (out / f"{n}.png").stat().st_size > 10_000
         with xr.open_dataset(out / f"{n}.nc") as ds:
             assert "references" in ds.attrs
-    assert "not drawn: Figure 2c" in r.stdout and "Figure 9" not in r.stdout.split("not drawn")[1]
+    assert "not drawn" not in r.stdout  # every figure, Figure 2c included (its series are bundled)
 
 
 def test_campaign_set_gives_every_condition_with_a_threshold():
@@ -66,3 +67,25 @@ def test_campaign_set_gives_every_condition_with_a_threshold():
     assert f3.sizes["sim"] == finite.sizes["c"] >= 6
     assert sorted(zip(f3.sim_s.values.tolist(), f3.sim_Ga.values.tolist(), strict=True)) == sorted(
         (float(s), float(g)) for s, g in finite.c.values)
+
+
+def test_figure2c_pairs_the_engine_with_the_aeolian_measurements():
+    """Figure 2c: the engine's series at the conditions of Creyssels 2009 and Ho 2011 (their s
+    and Ga, as sedxr.compare gives them) beside those measurements, in the same Q* unit."""
+    from sedxr.datasets import load_dataset
+
+    f2c = simulated.simulated_figure_data("simulated_campaign")["figure2c"]
+    every = load_simulated("simulated_thresholds_all")
+    sims = every.isel(series=np.asarray(every.group.values == simulated.FIGURE2C_GROUP))
+    assert f2c.sizes["sim"] == sims.sizes["series"] == 2
+    for j, name in enumerate(simulated.FIGURE2C_DATA):
+        meas = load_dataset(name)
+        assert float(f2c.sim_s[j]) == pytest.approx(float(meas.s[0]), rel=1e-12)
+        assert float(f2c.sim_Ga[j]) == pytest.approx(float(meas.Ga[0]), rel=1e-12)
+        sel = f2c.meas_dataset.values == name
+        np.testing.assert_array_equal(f2c.meas_Q_star.values[sel], meas.Q_star.values)
+        # Q* = Q/(rho_p d sqrt((s-1) g d)) = Q_code/sqrt(s) (code velocity unit sqrt(g~ d), g~ = (1 - 1/s) g)
+        mine = sims.isel(series=int(np.argmin(np.abs(sims.s.values - float(meas.s[0])))))
+        np.testing.assert_allclose(f2c.Q_star.isel(sim=j).values, (mine.Q / np.sqrt(float(mine.s))).values,
+                                   rtol=1e-12)
+        assert int(np.isfinite(f2c.Q_star.isel(sim=j)).sum()) >= 4

@@ -99,17 +99,21 @@ def _figure2c_data() -> xr.Dataset | None:
     from ..datasets import load_dataset, load_simulated
 
     every = load_simulated("simulated_thresholds_all")
-    keep = np.asarray(every["group"].values == FIGURE2C_GROUP)
-    if not keep.any():
+    keep = np.nonzero(np.asarray(every["group"].values == FIGURE2C_GROUP))[0]
+    if not keep.size:
         return None
-    sim = every.isel(series=keep)
+    meas_sets = [load_dataset(name) for name in FIGURE2C_DATA]
+    # sim j is the series at the conditions (s, Ga) of measurement set j
+    order = [int(keep[np.argmin([abs(float(every.s[i]) / float(m.s[0]) - 1) + abs(float(every.Ga[i]) /
+                                                                                 float(m.Ga[0]) - 1)
+                                 for i in keep])]) for m in meas_sets]
+    sim = every.isel(series=order)
     q_star = (sim["Q"] / np.sqrt(sim["s"])).assign_attrs(
         units="1", long_name="simulated transport rate Q/(rho_p d sqrt((s-1) g d))")
     out = xr.Dataset({"Q_star": q_star.rename(series="sim"), "theta_rt": sim["theta_rt"].rename(series="sim")})
     out = out.assign_coords(sim_s=("sim", sim["s"].values), sim_Ga=("sim", sim["Ga"].values))
     rows = []
-    for name in FIGURE2C_DATA:
-        m = load_dataset(name)
+    for name, m in zip(FIGURE2C_DATA, meas_sets, strict=True):
         rows.append(xr.Dataset({v: ("meas_point", m[v].values.astype(float))
                                 for v in ("Theta", "Theta_lo", "Theta_hi", "Q_star", "Q_star_lo", "Q_star_hi",
                                           "s", "Ga")}).assign(dataset=("meas_point", [name] * m.sizes["sample"])))
