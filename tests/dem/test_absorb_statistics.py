@@ -11,22 +11,13 @@ above the bed surface: fewer than 5 % of the bins beyond 4 errors.
 
 import numpy as np
 import pytest
+from _saltation import saltation_scene
 
 from sedxr import analysis, dem
 
 pytestmark = pytest.mark.slow
 
 ABSORB = {"absorb_height": 4.2, "absorb_rate": 300.0}
-
-
-def _saltation(layers, params):
-    p = dem.Params(kn=30000.0, fluid_interval=6, **params)
-    sc = dem.sediment_bed(2000.0, 10.0, 0.02, length=200, layers=layers, params=p)
-    dem.kick_surface(sc, 6.0)
-    dem.run(sc, 40.0, sample_every=2.0, progress=False)
-    sc.set_theta(0.016)
-    dem.run(sc, 30.0, sample_every=2.0, progress=False)
-    return sc
 
 
 def _batches(ds, n=10):
@@ -48,8 +39,8 @@ def _batches(ds, n=10):
 
 
 def test_thin_absorbing_bed_gives_the_transport_of_the_full_bed():
-    full = _batches(dem.run(_saltation(12, {}), 300.0, sample_every=2.0, progress=False))
-    thin = _batches(dem.run(_saltation(6, ABSORB), 300.0, sample_every=2.0, progress=False))
+    full = _batches(dem.run(saltation_scene(12, theta=0.016), 300.0, sample_every=2.0, progress=False))
+    thin = _batches(dem.run(saltation_scene(6, theta=0.016, **ABSORB), 300.0, sample_every=2.0, progress=False))
     (mf, sf), (mt, st) = full["scalars"], thin["scalars"]
     z = (mt - mf) / np.sqrt(sf**2 + st**2)
     assert np.all(np.abs(z) < 3.5), dict(zip(("Q", "M", "mu_b"), z, strict=True))

@@ -11,6 +11,7 @@ bins beyond 4 errors (0.08 % each by chance, bins correlated).
 
 import numpy as np
 import pytest
+from _saltation import saltation_scene
 
 from sedxr import analysis, dem
 
@@ -24,14 +25,7 @@ def _bedload():
 
 
 def _saltation():
-    p = dem.Params(kn=30000.0, fluid_interval=6)
-    sc = dem.sediment_bed(2000.0, 10.0, 0.02, length=200, layers=10, params=p)
-    m = (~sc.glued) & (sc.z > sc.bed_top - 1.5)
-    sc.vx[m], sc.vz[m] = 6.0, 1.8
-    dem.run(sc, 40.0, sample_every=2.0, progress=False)
-    sc.set_theta(0.0105)
-    dem.run(sc, 30.0, sample_every=2.0, progress=False)
-    return sc
+    return saltation_scene()
 
 
 def _batches(ds, n=10):
