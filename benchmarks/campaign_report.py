@@ -106,8 +106,7 @@ def refit_table(rows):
     ds = xr.concat(parts, "series", join="outer")
     ok = ds.used.fillna(False).astype(bool) & np.isfinite(ds.theta_rt)
     near = ok & (ds.Theta_value < 1.5 * ds.theta_rt)
-    fit = refit_parameters(ds.rename(stage="Theta_stage"), stages=ok.rename(stage="Theta_stage"),
-                           near_threshold=near.rename(stage="Theta_stage"), dim="Theta_stage")
+    fit = refit_parameters(ds, stages=ok, near_threshold=near, dim="stage", theta=ds.Theta_value)
     print(f"\nrefit over {len(rows)} series ({int(ok.sum())} stages; eqs (7d), (7e): {int(near.sum())})")
     print(f"{'param':>8} {'refit':>8} {'± SE':>8} {'paper':>7} {'n':>4} {'rms resid':>9}")
     for p in fit.param.values:

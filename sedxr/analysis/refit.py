@@ -79,7 +79,7 @@ def _nonlinear(model, y, p0, bounds):
 
 
 def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_threshold=None, dim: str = "Theta",
-                     kappa: float = 0.4) -> xr.Dataset:
+                     theta=None, kappa: float = 0.4) -> xr.Dataset:
     """Least-squares fits of μ_b^o, α, β, γ and Z_Δ to simulated stage averages.
 
     Parameters
@@ -97,7 +97,12 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
     near_threshold : DataArray of bool, optional
         Stages near the threshold, for eqs (7d), (7e) (default: ``stages``).
     dim : str
-        The Shields-number dimension (default ``"Theta"``).
+        The stage dimension (default ``"Theta"``, whose coordinate is the stages' Shields
+        number).
+    theta : DataArray, optional
+        Shields number of each stage, for a ``dim`` that indexes stages without being Θ (e.g.
+        series of different Θ concatenated by stage number); default the coordinate ``dim``.
+        Must be positive at every fitted stage.
     kappa : float
         von Kármán constant of eqs (7d), (7e) (0.4, as the paper; not fitted).
 
@@ -141,7 +146,7 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
     ga = require(ds, "Ga", purpose)
     if dim not in mub.dims:
         raise ValueError(f"dim={dim!r} is not a dimension of mu_b (dims {mub.dims})")
-    theta = ds[dim]
+    theta = ds[dim] if theta is None else theta
     if theta_rt is None:
         theta_rt = require(ds, "theta_rt", purpose + " (the simulated Theta_t^r of eqs (7d), (7e))")
     theta_rt = xr.DataArray(theta_rt) if not isinstance(theta_rt, xr.DataArray) else theta_rt
@@ -153,6 +158,11 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
     for name, mask in (("stages", stages), ("near_threshold", near)):
         if int(mask.sum()) < 2:
             raise ValueError(f"{name}: {int(mask.sum())} usable stages; a fit needs at least 2")
+    bad = stages & ~(theta > 0)
+    if bool(bad.any()):
+        raise ValueError(f"theta: the Shields numbers of the fitted stages must be > 0; got "
+                         f"{float(theta.where(bad).min())} on {dim!r} (pass theta= when {dim!r} indexes "
+                         f"stages rather than being their Shields number)")
 
     def pts(da, mask=stages):
         return _flat(da, mask)

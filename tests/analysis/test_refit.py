@@ -100,3 +100,20 @@ def test_the_refit_is_a_covariance_for_the_model_bands():
 
     direct = rebound_threshold(2.65, 20.0, drag="sphere", params=ModelParameters(**params)).theta_rt
     assert float(band.theta_rt) == pytest.approx(float(direct), rel=1e-10)
+
+
+def test_stages_indexed_by_number_need_their_shields_numbers():
+    """Series of different Θ on a common stage index: the fit takes Θ from ``theta``, and an
+    index dimension without it (stage numbers 0, 1, ... as Shields numbers) is refused."""
+    ds = synthetic(noise=0.01)
+    parts = []
+    for i in range(ds.sizes["series"]):
+        one = ds.isel(series=[i]).dropna("Theta", how="all", subset=["Z"])
+        one = one.assign(Theta_value=one.Theta.broadcast_like(one.Z)).swap_dims(Theta="stage")
+        parts.append(one.drop_vars("Theta").assign_coords(stage=np.arange(one.sizes["stage"])))
+    by_stage = xr.concat(parts, "series")
+    a = refit_parameters(ds, kappa=KAPPA)
+    b = refit_parameters(by_stage, dim="stage", theta=by_stage.Theta_value, kappa=KAPPA)
+    np.testing.assert_allclose(b.value.values, a.value.values, rtol=1e-10)
+    with pytest.raises(ValueError, match="theta: the Shields numbers"):
+        refit_parameters(by_stage, dim="stage", kappa=KAPPA)
