@@ -52,7 +52,7 @@ def series_rows(archive: Path, stages: bool):
         with xr.open_dataset(path) as d:
             ds = d.load()
         fit = threshold_from_load(ds, m_err="M_sem", on_error="nan", levels=None)
-        row = dict(point) | {"theta_rt": float(fit.theta_rt), "std": float(fit.theta_rt_std),
+        row = dict(point) | {"archive": archive.name, "theta_rt": float(fit.theta_rt), "std": float(fit.theta_rt_std),
                              "n_used": int(fit.n_used), "n_stages": ds.sizes["Theta"], "wall": wall,
                              "model": float(sedxr.rebound_threshold(point["s"], point["Ga"], drag="sphere").theta_rt)}
         if stages:
@@ -65,16 +65,16 @@ def series_rows(archive: Path, stages: bool):
 def condition_table(rows):
     groups = defaultdict(list)
     for r in rows:
-        groups[(r["s"], r["Ga"], r["length"])].append(r)
-    print(f"{'s':>7} {'Ga':>6} {'L':>6} {'seeds':>5} {'Θ_t^r (each seed)':>26} {'mean':>7} {'spread':>7} "
+        groups[(r["archive"], r["s"], r["Ga"], r["length"])].append(r)
+    print(f"{'archive':>22} {'s':>7} {'Ga':>6} {'L':>6} {'seeds':>5} {'Θ_t^r (each seed)':>26} {'mean':>7} {'spread':>7} "
           f"{'model':>7} {'ratio':>6} {'wall [s]':>14}")
-    for (s, ga, length), rs in sorted(groups.items()):
+    for (arc, s, ga, length), rs in sorted(groups.items()):
         th = np.array([r["theta_rt"] for r in sorted(rs, key=lambda r: r["seed"])])
-        mean = float(np.nanmean(th))
+        mean = float(np.nanmean(th)) if np.isfinite(th).any() else float("nan")
         spread = float(np.nanstd(th, ddof=1) / mean) if np.isfinite(th).sum() > 1 else float("nan")
         each = " ".join(f"{v:.4f}" for v in th)
         walls = "+".join(f"{r['wall']:.0f}" for r in sorted(rs, key=lambda r: r["seed"]))
-        print(f"{s:7g} {ga:6g} {length:6g} {len(rs):5d} {each:>26} {mean:7.4f} {spread:7.1%} "
+        print(f"{arc:>22} {s:7g} {ga:6g} {length:6g} {len(rs):5d} {each:>26} {mean:7.4f} {spread:7.1%} "
               f"{rs[0]['model']:7.4f} {mean / rs[0]['model']:6.2f} {walls:>14}")
 
 
@@ -103,7 +103,7 @@ def refit_table(rows):
         # every series has its own Θ: stages are indexed within the series
         lay = lay.assign(Theta_value=lay.Theta).swap_dims(Theta="stage").drop_vars("Theta")
         parts.append(lay.assign_coords(stage=np.arange(lay.sizes["stage"])).expand_dims(series=[k]))
-    ds = xr.concat(parts, "series", join="outer")
+    ds = xr.concat(parts, "series", join="outer", coords="different", compat="equals")
     ok = ds.used.fillna(False).astype(bool) & np.isfinite(ds.theta_rt)
     near = ok & (ds.Theta_value < 1.5 * ds.theta_rt)
     fit = refit_parameters(ds, stages=ok, near_threshold=near, dim="stage", theta=ds.Theta_value)
