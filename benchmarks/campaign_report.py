@@ -66,8 +66,8 @@ def condition_table(rows):
     groups = defaultdict(list)
     for r in rows:
         groups[(r["archive"], r["s"], r["Ga"], r["length"])].append(r)
-    print(f"{'archive':>22} {'s':>7} {'Ga':>6} {'L':>6} {'seeds':>5} {'Θ_t^r (each seed)':>26} {'mean':>7} {'spread':>7} "
-          f"{'model':>7} {'ratio':>6} {'wall [s]':>14}")
+    print(f"{'archive':>22} {'s':>7} {'Ga':>6} {'L':>6} {'seeds':>5} {'Θ_t^r (each seed)':>26} {'mean':>7} "
+          f"{'spread':>7} {'model':>7} {'ratio':>6} {'wall [s]':>14}")
     for (arc, s, ga, length), rs in sorted(groups.items()):
         th = np.array([r["theta_rt"] for r in sorted(rs, key=lambda r: r["seed"])])
         mean = float(np.nanmean(th)) if np.isfinite(th).any() else float("nan")
