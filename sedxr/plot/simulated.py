@@ -103,10 +103,10 @@ def _figure2c_data() -> xr.Dataset | None:
     if not keep.size:
         return None
     meas_sets = [load_dataset(name) for name in FIGURE2C_DATA]
-    # sim j is the series at the conditions (s, Ga) of measurement set j
-    order = [int(keep[np.argmin([abs(float(every.s[i]) / float(m.s[0]) - 1) + abs(float(every.Ga[i]) /
-                                                                                 float(m.Ga[0]) - 1)
-                                 for i in keep])]) for m in meas_sets]
+    def nearest(s, ga):  # the series of the group closest to (s, Ga), in relative distance
+        return int(keep[np.argmin([abs(float(every.s[i]) / s - 1) + abs(float(every.Ga[i]) / ga - 1) for i in keep])])
+
+    order = [nearest(float(m.s[0]), float(m.Ga[0])) for m in meas_sets]  # sim j: measurement set j's conditions
     sim = every.isel(series=order)
     q_star = (sim["Q"] / np.sqrt(sim["s"])).assign_attrs(
         units="1", long_name="simulated transport rate Q/(rho_p d sqrt((s-1) g d))")
