@@ -56,7 +56,7 @@ _DATASET_METHODS = (
     "bed_surface", "production_rate", "layer_average", "M_r", "Q_r", "transport_rate", "flux_weighted_velocity",
     "load", "friction_profile", "mu_b", "mu_bar", "zbar", "Z", "Zc", "S", "Vx", "Vz", "Ux", "updown_averages",
     "alpha_ratio", "transport_layer", "velocity_distribution", "mass_balance", "momentum_balance", "to_physical",
-    "model_comparison")
+    "model_comparison", "particle_stress", "dense_bed_top", "ceased_stages", "collapsed_stages")
 _DATAARRAY_METHODS = ("layer_integral", "value_at")
 
 

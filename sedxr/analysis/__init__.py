@@ -56,7 +56,7 @@ from .layer import (
 )
 from .physical import to_physical
 from .refit import REFIT_PARAMETERS, refit_parameters
-from .steady import steady_drift, steady_state_start, time_average
+from .steady import collapsed_stages, steady_drift, steady_state_start, time_average
 
 __all__ = [
     "REFIT_PARAMETERS",
@@ -72,6 +72,7 @@ __all__ = [
     "velocity_factor",
     "steady_state_start",
     "steady_drift",
+    "collapsed_stages",
     "time_average",
     "to_physical",
     "bed_surface",

@@ -20,6 +20,7 @@ from ..meta import __version__
 from ._common import single_chunk, stamp
 from .extrapolate import ExtrapolationError, extrapolate_along
 from .layer import ceased_stages, load
+from .steady import collapsed_stages
 
 __all__ = ["threshold_from_load"]
 
@@ -28,7 +29,7 @@ def threshold_from_load(obj, dim: str = "Theta", *, theta_min: float | None = No
                         theta_max: float | None = None, n_points: int | None = None,
                         m_min: float | None = None, m_err=None, absolute_sigma: bool | None = None,
                         on_error: str = "raise", source: str = "auto", levels=(0.6827, 0.95),
-                        bootstrap: int = 0, seed: int = 0, ceased="auto") -> xr.Dataset:
+                        bootstrap: int = 0, seed: int = 0, ceased="auto", collapsed="auto") -> xr.Dataset:
     """Rebound threshold Θ_t^r from simulated loads, by linear extrapolation of M(Θ) to 0.
 
     Parameters
@@ -67,6 +68,12 @@ def threshold_from_load(obj, dim: str = "Theta", *, theta_min: float | None = No
         :func:`sedxr.dem.cessation` and :func:`sedxr.sweep.open_archive` keep) have ``M = 0``
         and are left out of the fit: eq. (1) describes transport above Θ_t^r, and the load of
         a static, creeping bed is not transport (Section 4.1).  None: every stage enters.
+    collapsed : {"auto"} or float or None
+        For a Dataset with the window loads ``M_t``: stages whose load collapsed during their
+        averaged part (:func:`sedxr.analysis.collapsed_stages` with this ``fraction``;
+        ``"auto"``: 0.3) are left out of the fit.  Such stages are metastable (Θ_t^r < Θ <
+        Θ_t^e, Section 4.1): their mean load lies below the equilibrium load that eq. (1)
+        describes.  ``"auto"`` without ``M_t``, or None: none is left out.
 
     Returns
     -------
@@ -112,6 +119,15 @@ def threshold_from_load(obj, dim: str = "Theta", *, theta_min: float | None = No
         gone = None
     else:
         raise TypeError(f"obj must be a Dataset or DataArray, got {type(obj).__name__}")
+    broke = None
+    if collapsed is not None:
+        if isinstance(obj, xr.DataArray) and collapsed != "auto":
+            raise ValueError("collapsed applies to a Dataset with the window loads M_t; a DataArray is the load itself")
+        have = isinstance(obj, xr.Dataset) and all(v in obj.variables for v in ("M_t", "time_start", "stage_time"))
+        if collapsed != "auto" and not have:
+            raise ValueError(f"collapsed={collapsed!r} needs M_t, time_start and stage_time in the dataset")
+        if have:
+            broke = collapsed_stages(obj, dim, **({} if collapsed == "auto" else {"fraction": float(collapsed)}))
     if "time" in m.dims:
         raise ValueError("the load still has a 'time' dimension: average it first, e.g. "
                          "sedxr.analysis.time_average(ds, steady='M')")
@@ -122,6 +138,8 @@ def threshold_from_load(obj, dim: str = "Theta", *, theta_min: float | None = No
         raise ValueError(f"n_points={n_points!r} must be an integer >= 2")
     if gone is not None:
         m = m.where(~gone)
+    if broke is not None:
+        m = m.where(~broke)
     m = m.sortby(dim)
     if m_err is not None:
         m_err = m_err.sortby(dim)
@@ -172,6 +190,8 @@ def threshold_from_load(obj, dim: str = "Theta", *, theta_min: float | None = No
         sel.append(f"M > {m_min}")
     if gone is not None:
         sel.append("stages where transport continued (" + gone.attrs["comment"] + " left out)")
+    if broke is not None:
+        sel.append("stages whose load did not collapse (" + broke.attrs["comment"] + " left out)")
     out.attrs = {
         "method": f"linear extrapolation of M({dim}) to M = 0 (Pähtz & Durán 2018, Section 3.1.2)",
         "point_selection": "; ".join(sel) if sel else "all finite points",

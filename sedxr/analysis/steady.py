@@ -18,7 +18,7 @@ import xarray as xr
 from ..meta import __version__
 from ._common import require, single_chunk, stamp
 
-__all__ = ["steady_state_start", "steady_drift", "time_average"]
+__all__ = ["steady_state_start", "steady_drift", "collapsed_stages", "time_average"]
 
 TIME = "time"
 
@@ -196,6 +196,73 @@ def steady_drift(obj, var: str = "M", *, start=None, dim: str = TIME, n_batches:
                                  f"{n_batches} batch means)"),
         "drift_sem": stamp(sem, "drift_sem", units="1", long_name="standard error of drift"),
     })
+
+
+def collapsed_stages(ds: xr.Dataset, dim: str = "Theta", *, fraction: float = 0.3,
+                     span: float = 10.0) -> xr.DataArray:
+    """Stages of a cessation series whose load collapsed during their averaged part.
+
+    Parameters
+    ----------
+    ds : Dataset
+        Stages of :func:`sedxr.dem.cessation` (or an archive, or the bundled summaries) with
+        the load of every sampling window ``M_t`` (dims ``dim`` and one time dimension),
+        its time since the stage start ``stage_time`` and the start of the averaged part
+        ``time_start``.
+    dim : str
+        The Shields-number dimension of the stages (default ``"Theta"``).
+    fraction : float
+        A stage has collapsed when the running mean of ``M_t`` over ``span`` falls below
+        ``fraction`` times the mean of ``M_t`` over the averaged part (default 0.3), in (0, 1).
+    span : float, [sqrt(d/g~)]
+        Length of the running mean (default 10 time units: 5 windows of the default 2 t).
+
+    Returns
+    -------
+    DataArray of bool, dims of ``time_start``
+        True where the load collapsed; False where the stage has no load (ceased, not run).
+
+    Notes
+    -----
+    Section 4.1 of the paper: below a second threshold Θ_t^e > Θ_t^r transport is metastable;
+    it decays towards the equilibrium load M_e ∝ Θ - Θ_t^r of eq. (1), then stops after a
+    random time (or, here, stops and restarts), so a stage's mean load lies below M_e, and
+    fitting it biases Θ_t^r upwards.  The paper estimates Θ_t^e as the smallest Θ at which
+    short-time averages of M always remain close to M_e; this is that test over one stage.
+    Measured on the campaign series (2026-12-18, 10 t running means, 300 t stages): stages with
+    continuous transport keep 0.41-0.91 of their mean, collapsing ones fall to 0.00-0.22
+    (s = 2.65, Ga = 100: five of its seven stages from 0.14 down), hence 0.3.
+
+    Examples
+    --------
+    >>> t = np.arange(2.0, 101.0, 2.0)
+    >>> mt = np.vstack([np.full(t.size, 0.1), np.where((t > 40) & (t < 70), 0.0, 0.1)])
+    >>> ds = xr.Dataset({"M_t": (("Theta", "stage_time"), mt), "time_start": ("Theta", [0.0, 0.0])},
+    ...                 coords={"Theta": [0.2, 0.1], "stage_time": t})
+    >>> collapsed_stages(ds).values.tolist()
+    [False, True]
+    """
+    if not (0.0 < float(fraction) < 1.0):
+        raise ValueError(f"fraction = {fraction!r} is outside the valid range (0, 1)")
+    if not (np.isfinite(span) and span > 0.0):
+        raise ValueError(f"span = {span!r} must be a positive time in sqrt(d/g~)")
+    purpose = "collapsed stages (the load of every sampling window)"
+    mt, start, t = (require(ds, n, purpose) for n in ("M_t", "time_start", "stage_time"))
+    if dim not in mt.dims:
+        raise ValueError(f"dim={dim!r} is not a dimension of M_t (dims {mt.dims})")
+    extra = [d for d in t.dims if d in mt.dims and d not in start.dims]
+    if len(extra) != 1:
+        raise ValueError(f"M_t needs one time dimension besides those of time_start; found {extra}")
+    tdim = extra[0]
+    step = float(np.nanmedian(np.diff(np.asarray(t.transpose(..., tdim).values, dtype=float), axis=-1)))
+    n = max(1, int(round(span / step)))
+    part = single_chunk(mt.where(t >= start), tdim)
+    running = part.rolling({tdim: n}, center=True, min_periods=n).mean()
+    mean = part.mean(tdim)
+    out = (mean > 0) & (running.min(tdim) < float(fraction) * mean)
+    return out.rename("collapsed").assign_attrs(
+        units="1", long_name="load collapsed during the averaged part of the stage",
+        comment=f"running mean of M_t over {span:g} t below {float(fraction):g} x the stage's mean load")
 
 
 def _batch_sem(q, qq, keep, n_batches):

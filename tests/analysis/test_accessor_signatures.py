@@ -15,7 +15,7 @@ def _methods(cls):
 
 def test_every_method_has_its_function_signature_and_doc():
     methods = _methods(SedDatasetAccessor) | _methods(SedDataArrayAccessor)
-    assert len(methods) == 32
+    assert len(methods) == 36
     for name, method in methods.items():
         func = getattr(A, name)
         params = list(inspect.signature(func).parameters.values())[1:]
