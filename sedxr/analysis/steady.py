@@ -253,7 +253,7 @@ def collapsed_stages(ds: xr.Dataset, dim: str = "Theta", *, fraction: float = 0.
     extra = [d for d in t.dims if d in mt.dims and d not in start.dims]
     if len(extra) != 1:
         raise ValueError(f"M_t needs one time dimension besides those of time_start; found {extra}")
-    tdim = extra[0]
+    tdim = str(extra[0])
     step = float(np.nanmedian(np.diff(np.asarray(t.transpose(..., tdim).values, dtype=float), axis=-1)))
     n = max(1, int(round(span / step)))
     part = single_chunk(mt.where(t >= start), tdim)
