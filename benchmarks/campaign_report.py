@@ -154,7 +154,7 @@ def archive_series(archive: Path, out: Path):
             "notes": f"sweep run {path.name} of {archive.name} ({int(gone.sum())} ceased stage(s) left out of the fit)",
             "hist_band": ds.attrs["hist_band"],
             "fit": "threshold_from_load(ds, m_err='M_sem') (ceased stages, Q <= stop_ratio x the first stage's, "
-                   "left out)",
+                   "and collapsed stages, analysis.collapsed_stages, left out)",
             "units": "engine code units: length d, density rho_p, time sqrt(d/g~), g~ = (1 - 1/s) g; "
                      "M in rho_p d; Theta is the Shields number",
             "references": PAPER_REFERENCE,

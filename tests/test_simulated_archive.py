@@ -35,9 +35,12 @@ def test_series_opens_with_units_and_reproduces_its_threshold(path):
               "dM_dTheta", "theta_rt_model", "wall_time", "q_min", "m_min", "M_drift", "M_drift_sem"):
         assert v in ds.variables, v
     assert "z" not in ds.dims  # summaries, not profiles
-    # ceased stages (mean Q <= q_min: a static bed's M is the free-bed mass) are not in the fit
-    fit = threshold_from_load(ds.M.where(ds.Q > ds.q_min), m_min=float(ds.m_min), m_err=ds.M_sem,
-                              on_error="nan")
+    # ceased stages (mean Q <= q_min: a static bed's M is the free-bed mass) are not in the fit;
+    # series summarised after analysis.collapsed_stages existed left out collapsed stages too (their
+    # "fit" attribute says so), the older ones did not
+    ceased_out = ds.assign(M=ds.M.where(ds.Q > ds.q_min))
+    fit = threshold_from_load(ceased_out, m_min=float(ds.m_min), m_err="M_sem", on_error="nan", ceased=None,
+                              collapsed="auto" if "collapsed" in ds.attrs["fit"] else None)
     np.testing.assert_allclose(float(fit.theta_rt), float(ds.theta_rt), rtol=1e-9)
     np.testing.assert_allclose(float(fit.theta_rt_std), float(ds.theta_rt_std), rtol=1e-9)
     np.testing.assert_array_equal(fit.used.reindex(Theta=ds.Theta.values).values, ds.used.values.astype(bool))
