@@ -1,6 +1,7 @@
 """Cost where the grains move (issue 10): a thin absorbing bed, and the time step, against the full bed.
 
     SEDXR_NUM_THREADS=1 python benchmarks/bench_absorb.py [--length 400] [--duration 400] [--theta 0.016]
+    SEDXR_NUM_THREADS=1 python benchmarks/bench_absorb.py --scaling 400 1181 2400   # cost against length
 
 Saltation, s = 2000, Ga = 10 (kn = 30000, fluid_interval = 6, kicked start at Θ = 0.02 for 40 t,
 then 20 t at ``--theta`` before the measurement), in the configurations
@@ -15,6 +16,11 @@ Each is an independent realisation (its own bed and history).  Printed: wall sec
 unit and its ratio to ``full`` (measured in the same run), and Q, M, mu_b with their batch-means
 standard errors (10 batches), and the difference to ``full`` in combined standard errors.  The
 layer_impacts benchmark is the single-impact check of the absorbing zone.  Prints; asserts nothing.
+
+``--scaling L...``: the cost alone, at each domain length, after a short start (kicked 10 t, then
+6 t at ``--theta``), over ``--scaling-duration`` time units: wall seconds per time unit, particle-
+steps per second, the cost per grain and time unit, and the grains in flight (centres more than 2 d
+above the bed top), each configuration against ``full`` at the same length.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import numpy as np
 from bench_sleep import saltation
 
 from sedxr import analysis, dem
+from sedxr.dem.kernels import stepper as K
 
 CONFIGS = {
     "full": dict(layers=12, params={}),
@@ -46,13 +53,39 @@ def batches(ds, n=10):
     return a.mean(0), a.std(0, ddof=1) / np.sqrt(n)
 
 
+def scaling(lengths, configs, theta, duration):
+    """Cost per time unit against the domain length: is it linear in the number of grains?"""
+    print(f"{'L':>6} {'config':>12} {'grains':>7} {'in flight':>9} {'wall/t':>8} {'M ps/s':>7} "
+          f"{'us/(grain t)':>12} {'speed-up':>8}")
+    for length in lengths:
+        ref = None
+        for name in configs:
+            cfg = CONFIGS[name]
+            sc = saltation(length, cfg["layers"], spinup=10.0, theta=theta, params=cfg["params"], settle=6.0)
+            steps0 = int(sc.ist[K.S_STEP])
+            t0 = time.perf_counter()
+            dem.run(sc, duration, sample_every=1.0, progress=False)
+            el = time.perf_counter() - t0
+            wall = el / duration
+            flying = int(((~sc.glued) & (sc.z > sc.bed_top + 2.0)).sum())
+            ps = sc.n * (int(sc.ist[K.S_STEP]) - steps0) / el
+            ref = ref or wall
+            print(f"{length:6g} {name:>12} {sc.n:7d} {flying:9d} {wall:8.3f} {ps / 1e6:7.2f} "
+                  f"{1e6 * wall / sc.n:12.1f} {ref / wall:7.2f}x", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--length", type=float, default=400.0)
     ap.add_argument("--duration", type=float, default=400.0)
     ap.add_argument("--theta", type=float, default=0.016)
     ap.add_argument("--configs", nargs="*", default=list(CONFIGS), choices=list(CONFIGS))
+    ap.add_argument("--scaling", nargs="*", type=float, help="cost only, at these lengths [d]")
+    ap.add_argument("--scaling-duration", type=float, default=3.0)
     a = ap.parse_args()
+    if a.scaling:
+        scaling(a.scaling, a.configs, a.theta, a.scaling_duration)
+        return
     print(f"saltation s = 2000, Ga = 10, L = {a.length:g} d, Θ = {a.theta}, {a.duration:g} t measured")
     print(f"{'config':>12} {'grains':>6} {'dt':>9} {'wall/t':>8} {'speed-up':>8} {'Q':>17} {'M':>17} {'mu_b':>13} "
           f"{'dQ/σ':>5} {'dM/σ':>5} {'dmu/σ':>5}")

@@ -21,8 +21,8 @@ from sedxr import dem
 from sedxr.dem.kernels import stepper as K
 
 
-def saltation(length, layers=12, seed=0, spinup=40.0, theta=0.0105, params=None):
-    """s = 2000, Ga = 10: kicked start at Θ = 0.02 for ``spinup``, then 20 t at ``theta``.
+def saltation(length, layers=12, seed=0, spinup=40.0, theta=0.0105, params=None, settle=20.0):
+    """s = 2000, Ga = 10: kicked start at Θ = 0.02 for ``spinup``, then ``settle`` t at ``theta``.
 
     ``params``: changes to the campaign's Params(kn=30000, fluid_interval=6).
     """
@@ -31,7 +31,7 @@ def saltation(length, layers=12, seed=0, spinup=40.0, theta=0.0105, params=None)
     dem.kick_surface(sc, 6.0)
     dem.run(sc, spinup, sample_every=2.0, progress=False)
     sc.set_theta(theta)
-    dem.run(sc, 20.0, sample_every=2.0, progress=False)
+    dem.run(sc, settle, sample_every=2.0, progress=False)
     return sc
 
 
