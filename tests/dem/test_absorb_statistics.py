@@ -6,7 +6,8 @@ docs/dem.md "Absorbing bed" (absorb_height = 4.2 d, absorb_rate = 300).  The two
 realisations, so Q, M and mu_b are compared by their batch-means errors (10 batches each; the
 difference over its combined error follows Student's t with ~18 degrees of freedom): within
 3.5 combined standard errors (0.25 % by chance).  The profiles rho(z - z_r) and <v_x>(z - z_r)
-above the bed surface: fewer than 5 % of the bins beyond 4 errors.
+above the bed surface: fewer than 5 % of the bins beyond 4 errors.  The same for bedload (s = 2.65,
+Ga = 20, Θ = 0.1, L = 100 d): 10 rows against 6 rows with the zone.
 """
 
 import numpy as np
@@ -38,9 +39,23 @@ def _batches(ds, n=10):
     return out
 
 
-def test_thin_absorbing_bed_gives_the_transport_of_the_full_bed():
-    full = _batches(dem.run(saltation_scene(12, theta=0.016), 300.0, sample_every=2.0, progress=False))
-    thin = _batches(dem.run(saltation_scene(6, theta=0.016, **ABSORB), 300.0, sample_every=2.0, progress=False))
+def _bedload(layers, **params):
+    """s = 2.65, Ga = 20, Θ = 0.1, L = 100 d, 100 t from rest (a thin bed without the zone is
+    not entrained at all: docs/dem.md "Absorbing bed")."""
+    sc = dem.sediment_bed(2.65, 20.0, 0.1, length=100, layers=layers, sample_height=30.0, column_height=30.0,
+                          params=dem.Params(**params))
+    dem.run(sc, 100.0, sample_every=2.0, progress=False)
+    return sc
+
+
+@pytest.mark.parametrize("case", ["saltation", "bedload"])
+def test_thin_absorbing_bed_gives_the_transport_of_the_full_bed(case):
+    if case == "saltation":
+        full_bed, thin_bed = saltation_scene(12, theta=0.016), saltation_scene(6, theta=0.016, **ABSORB)
+    else:
+        full_bed, thin_bed = _bedload(10), _bedload(6, **ABSORB)
+    full = _batches(dem.run(full_bed, 300.0, sample_every=2.0, progress=False))
+    thin = _batches(dem.run(thin_bed, 300.0, sample_every=2.0, progress=False))
     (mf, sf), (mt, st) = full["scalars"], thin["scalars"]
     z = (mt - mf) / np.sqrt(sf**2 + st**2)
     assert np.all(np.abs(z) < 3.5), dict(zip(("Q", "M", "mu_b"), z, strict=True))
