@@ -10,6 +10,7 @@ steady part; M(Θ) is then extrapolated linearly to M = 0
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from pathlib import Path
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from ..io import write_netcdf
+from ..io import atomic_path, write_netcdf
 from ..jupyter import progress_bar
 from ..meta import __version__
 from .runner import run, window_count
@@ -164,8 +165,10 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
     hist_band : optional
         Passed to :func:`sedxr.dem.run` (height band of the near-bed v_x histogram).
     checkpoint : path, optional
-        Folder holding ``scene.npz`` and ``stages.nc`` after every finished stage (written
-        atomically); rerunning with the same arguments resumes after the last finished stage.
+        Folder holding ``scene.npz`` and ``stages.nc`` after every finished stage, and
+        ``spinup.npz`` with ``spinup.json`` from the end of the spin-up until the first stage
+        has finished (all written atomically); rerunning with the same arguments resumes after
+        the last finished stage, or after the spin-up.
     progress : bool
         Show a tqdm bar over the stages.
 
@@ -202,13 +205,29 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
         spinup_wall = float(done.attrs.get("spinup_wall_time", np.nan))
         scene = Scene.load(folder / "scene.npz")
     else:
-        t_wall = time.perf_counter()
-        if kick > 0:
-            kick_surface(scene, kick)
-        if spinup > 0:
-            scene.set_theta(float(thetas[0] if spinup_theta is None else spinup_theta))
-            run(scene, spinup, sample_every=sample_every, progress=False)
-        spinup_wall = time.perf_counter() - t_wall
+        spin = {"kick": float(kick), "spinup": float(spinup), "sample_every": float(sample_every),
+                "spinup_theta": float(thetas[0] if spinup_theta is None else spinup_theta)}
+        saved = folder / "spinup.json" if folder is not None else None
+        if saved is not None and saved.exists() and (folder / "spinup.npz").exists():
+            record = json.loads(saved.read_text())
+            if {k: record[k] for k in spin} != spin:
+                raise ValueError(f"checkpoint {folder} holds a spin-up with {({k: record[k] for k in spin})}, "
+                                 f"not {spin}")
+            scene = Scene.load(folder / "spinup.npz")
+            spinup_wall = float(record["spinup_wall_time"])
+        else:
+            t_wall = time.perf_counter()
+            if kick > 0:
+                kick_surface(scene, kick)
+            if spinup > 0:
+                scene.set_theta(spin["spinup_theta"])
+                run(scene, spinup, sample_every=sample_every, progress=False)
+            spinup_wall = time.perf_counter() - t_wall
+            if saved is not None:  # a long spin-up is not lost if the first stage is interrupted
+                folder.mkdir(parents=True, exist_ok=True)
+                scene.save(folder / "spinup.npz")
+                with atomic_path(saved) as tmp:
+                    tmp.write_text(json.dumps(spin | {"spinup_wall_time": spinup_wall}))
 
     bar = progress_bar(total=thetas.size, initial=len(stages), desc="cessation stages", disable=not progress)
     try:
@@ -223,6 +242,8 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
                 scene.save(folder / "scene.npz")
                 write_netcdf(xr.concat(stages, dim="Theta").assign_attrs(spinup_wall_time=spinup_wall),
                              folder / "stages.nc")
+                for name in ("spinup.npz", "spinup.json"):  # the stages supersede it
+                    (folder / name).unlink(missing_ok=True)
     except KeyboardInterrupt:
         pass  # keep the finished stages
     finally:

@@ -57,6 +57,27 @@ def test_resume_from_checkpoint_equals_uninterrupted(series, tmp_path):
         dem.cessation(small_bed(), [0.25, 0.1], progress=False, checkpoint=tmp_path, **KW)
 
 
+def test_resume_after_the_spinup_equals_uninterrupted(series, tmp_path, monkeypatch):
+    # interrupted during the first stage: the spin-up is kept and the rerun starts from it
+    import sedxr.dem.protocol as P
+
+    real = P.run_stage
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(P, "run_stage", interrupted)
+    with pytest.raises(KeyboardInterrupt, match="before the first stage"):
+        dem.cessation(small_bed(), THETAS, spinup=SPINUP, progress=False, checkpoint=tmp_path, **KW)
+    assert (tmp_path / "spinup.npz").exists() and not (tmp_path / "stages.nc").exists()
+    with pytest.raises(ValueError, match="holds a spin-up"):
+        dem.cessation(small_bed(), THETAS, spinup=SPINUP / 2, progress=False, checkpoint=tmp_path, **KW)
+    monkeypatch.setattr(P, "run_stage", real)
+    resumed = dem.cessation(small_bed(), THETAS, spinup=SPINUP, progress=False, checkpoint=tmp_path, **KW)
+    np.testing.assert_array_equal(resumed.M_t.values, series.M_t.values)
+    assert not (tmp_path / "spinup.npz").exists()  # superseded by the stages
+
+
 @pytest.mark.parametrize("kwargs, message", [
     (dict(thetas=[0.1, 0.2]), "must decrease strictly"),
     (dict(thetas=[0.2]), "at least two"),
