@@ -207,9 +207,8 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
     else:
         spin = {"kick": float(kick), "spinup": float(spinup), "sample_every": float(sample_every),
                 "spinup_theta": float(thetas[0] if spinup_theta is None else spinup_theta)}
-        saved = folder / "spinup.json" if folder is not None else None
-        if saved is not None and saved.exists() and (folder / "spinup.npz").exists():
-            record = json.loads(saved.read_text())
+        if folder is not None and (folder / "spinup.json").exists() and (folder / "spinup.npz").exists():
+            record = json.loads((folder / "spinup.json").read_text())
             if {k: record[k] for k in spin} != spin:
                 raise ValueError(f"checkpoint {folder} holds a spin-up with {({k: record[k] for k in spin})}, "
                                  f"not {spin}")
@@ -223,10 +222,10 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
                 scene.set_theta(spin["spinup_theta"])
                 run(scene, spinup, sample_every=sample_every, progress=False)
             spinup_wall = time.perf_counter() - t_wall
-            if saved is not None:  # a long spin-up is not lost if the first stage is interrupted
+            if folder is not None:  # a long spin-up is not lost if the first stage is interrupted
                 folder.mkdir(parents=True, exist_ok=True)
                 scene.save(folder / "spinup.npz")
-                with atomic_path(saved) as tmp:
+                with atomic_path(folder / "spinup.json") as tmp:
                     tmp.write_text(json.dumps(spin | {"spinup_wall_time": spinup_wall}))
 
     bar = progress_bar(total=thetas.size, initial=len(stages), desc="cessation stages", disable=not progress)
