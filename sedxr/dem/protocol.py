@@ -29,8 +29,14 @@ __all__ = ["cessation", "kick_surface", "run_stage", "validate_cessation"]
 _DECAY_VARS = ("Q", "M", "kinetic_energy")
 
 
-def validate_cessation(thetas, stage_duration, sample_every, spinup, stop_ratio, spinup_theta=None, kick=0.0):
+SCALE = "scale"  # relax_fluid = "scale": the stage start that scales the fluid velocity
+
+
+def validate_cessation(thetas, stage_duration, sample_every, spinup, stop_ratio, spinup_theta=None, kick=0.0,
+                       relax_fluid=True):
     """Check the arguments of :func:`cessation` (``ValueError`` naming the bad one); ``thetas`` as floats."""
+    if not (isinstance(relax_fluid, bool) or relax_fluid == SCALE):
+        raise ValueError(f"relax_fluid = {relax_fluid!r} is invalid: valid values are True, False and {SCALE!r}")
     thetas = np.asarray(thetas, dtype=float)
     if thetas.ndim != 1 or thetas.size < 2:
         raise ValueError(f"thetas = {thetas.tolist()!r}: give at least two Shields numbers, in decreasing order")
@@ -96,8 +102,11 @@ def run_stage(scene, theta, stage_duration, sample_every, hist_band, relax_fluid
     from ..analysis import steady_drift, time_average
 
     t_wall = time.perf_counter()
+    old = scene.Theta
     scene.set_theta(float(theta))
-    if relax_fluid:
+    if relax_fluid == SCALE:
+        scene.scale_fluid(math.sqrt(float(theta) / old) if old > 0 else 1.0)
+    elif relax_fluid:
         scene.relax_fluid()
     ds = run(scene, stage_duration, sample_every=sample_every, progress=False, hist_band=hist_band)
     if ds.attrs.get("interrupted"):
@@ -122,7 +131,7 @@ def run_stage(scene, theta, stage_duration, sample_every, hist_band, relax_fluid
 
 def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: float, spinup: float = 0.0,
               spinup_theta: float | None = None, kick: float = 0.0, stop_ratio: float = 0.02,
-              relax_fluid: bool = True, hist_band=None, checkpoint=None, progress: bool = True) -> xr.Dataset:
+              relax_fluid: bool | str = True, hist_band=None, checkpoint=None, progress: bool = True) -> xr.Dataset:
     """Cessation protocol: average the steady load of each stage of a decreasing Θ sequence.
 
     Parameters
@@ -148,7 +157,7 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
         Transport has ceased, and the protocol stops, once a stage's average transport rate Q
         falls below ``stop_ratio`` times the first stage's (0: run every stage).  Q, not the
         load M: a static bed creeping as a whole has a tiny Q but an M near its whole mass.
-    relax_fluid : bool
+    relax_fluid : bool or "scale"
         At the start of every stage relax the fluid column to its steady state under the new
         Θ with the grains held in their current state (:meth:`Scene.relax_fluid`), so that
         the bed feels the new Θ at once (default True).  Without it the new top stress
@@ -162,6 +171,15 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
         (``sediment_bed(..., sample_height=H, column_height=H)``) keeps the lag short
         (measured after relaxing, same case: the stress 5 d above a static bed 3 % below
         the new Θ with H = 30 d, 17 % below with the default 76 d).
+        ``"scale"``: multiply the fluid velocity by sqrt(Θ_new/Θ_old) instead
+        (:meth:`Scene.scale_fluid`): the mixing-length stress l^2 (du/dz)^2 then equals the new
+        Θ wherever it equalled the old one, and the grains keep their state.  Relaxing with
+        the grains frozen is not neutral for a mobile bed: at an *unchanged* Θ it changed u by
+        5 % (s = 2.65, Ga = 20) and 19 % (s = 1.1, Ga = 100) and cut Q by 30 % and 4x within
+        10 t (2026-12-18, 100 d after 300 t of spin-up); the coupled state then takes some
+        200 t to return.  From Θ = 0.19 to 0.14 (s = 1.1, Ga = 100) transport died within 30 t
+        after relaxing, stayed at 0.06 +- 0.01 from 10 t on after scaling, and kept the old
+        stress's 0.13-0.16 for 150 t with neither.
     hist_band : optional
         Passed to :func:`sedxr.dem.run` (height band of the near-bed v_x histogram).
     checkpoint : path, optional
@@ -190,7 +208,8 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
     ``-2 M_drift_sem`` means M was still decaying and the average overestimates the
     steady load; lengthen ``stage_duration`` then.
     """
-    thetas = validate_cessation(thetas, stage_duration, sample_every, spinup, stop_ratio, spinup_theta, kick)
+    thetas = validate_cessation(thetas, stage_duration, sample_every, spinup, stop_ratio, spinup_theta, kick,
+                                relax_fluid)
     stages = []
     spinup_wall = float("nan")
     folder = Path(checkpoint) if checkpoint is not None else None
@@ -257,7 +276,7 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
         "stage_duration": float(stage_duration), "sample_every": float(sample_every), "spinup": float(spinup),
         "spinup_theta": float(thetas[0] if spinup_theta is None else spinup_theta), "kick": float(kick),
         "spinup_wall_time": spinup_wall,
-        "stop_ratio": float(stop_ratio), "relax_fluid": int(relax_fluid),
+        "stop_ratio": float(stop_ratio), "relax_fluid": relax_fluid if relax_fluid == SCALE else int(relax_fluid),
         "stages_requested": thetas.size, "stages_run": out.sizes["Theta"],
         "history": f"sedxr {__version__} dem.cessation",
     })

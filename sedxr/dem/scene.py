@@ -342,6 +342,20 @@ class Scene:
         self.fdacc[:] = 0.0
         self.ist[K.S_SUBSTEP] = 0
 
+    def scale_fluid(self, factor: float) -> None:
+        """Multiply the fluid velocity by ``factor`` (the grains keep their state).
+
+        With ``factor = sqrt(Θ_new/Θ_old)`` after :meth:`set_theta`, the turbulent stress of the
+        mixing-length closure, ``rho_f l^2 (du/dz)^2``, scales by ``Θ_new/Θ_old`` where the
+        mixing length ``l`` is fully turbulent (``u l >> R_c nu``, :func:`.kernels.fluid.
+        march_mixing_length`): where the column carried the old stress it carries the new one,
+        as a stage start of the cessation protocol needs.  The viscous stress, and ``l`` in the
+        damped layer at the wall, scale differently; the grains adjust their slip in the run.
+        """
+        if not (math.isfinite(factor) and factor > 0):
+            raise _bad("factor", factor, "(0, inf)")
+        self.u *= float(factor)
+
     def relax_fluid(self, *, tol=1e-9, max_iter=20000) -> int:
         """Pseudo-time march of the column to its steady state with the grains frozen.
 

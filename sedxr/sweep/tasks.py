@@ -224,8 +224,8 @@ def _validate_dem_cessation(options: dict, grid_keys: tuple) -> dict:
         if not {"s", "Ga"} <= set(grid_keys):
             raise ConfigError("[cessation] relative_to = \"model\" needs s and Ga as grid keys")
         out["relative_to"] = "model"
-    if not isinstance(out["relax_fluid"], bool):
-        raise ConfigError(f"[cessation] relax_fluid = {out['relax_fluid']!r} must be true or false")
+    if not (isinstance(out["relax_fluid"], bool) or out["relax_fluid"] == "scale"):
+        raise ConfigError(f"[cessation] relax_fluid = {out['relax_fluid']!r} must be true, false or \"scale\"")
     if start is not None:
         out["start"] = _start_file(start, grid_keys)
     try:

@@ -84,6 +84,7 @@ def test_resume_after_the_spinup_equals_uninterrupted(series, tmp_path, monkeypa
     (dict(thetas=[0.2, -0.1]), "finite and > 0"),
     (dict(thetas=[0.2, 0.1], stage_duration=5.0), "at least 10 sampling windows"),
     (dict(thetas=[0.2, 0.1], stop_ratio=1.5), "stop_ratio = 1.5"),
+    (dict(thetas=[0.2, 0.1], relax_fluid="soft"), "relax_fluid = 'soft'"),
     (dict(thetas=[0.2, 0.1], spinup=-1.0), "spinup = -1.0"),
 ])
 def test_bad_protocol_input(kwargs, message):
@@ -117,3 +118,30 @@ def test_stage_start_relaxes_the_fluid_to_the_new_theta():
     z, tau = _fluid_stress(bed)
     above = z > top + 0.5
     np.testing.assert_allclose(tau[above], 0.08, rtol=1e-6)
+
+
+def test_scaled_stage_start_carries_the_new_stress():
+    """Over a glued bed in a turbulent column (Re_d = 40 -> 28), scaling u by sqrt(Θ2/Θ1) is close
+    to the steady column at Θ2: the mixing-length stress scales exactly, but the wall damping of
+    the mixing length depends on u, so the shear rate 2 d above the bed is 4 % below (measured
+    0.958-0.998 of it above 2 d, u 0.973-0.980).  Θ unchanged, the scaled start is the run
+    without one, bit for bit."""
+    bed = dem.sediment_bed(2.65, 20.0, 0.5, length=40, layers=5, fluid=False, seed=1)
+
+    def column(theta):
+        return dem.Scene(bed.x, bed.z, bed.d, glued=np.ones(bed.n, bool), length=bed.length, s=2.65, Ga=40.0,
+                         Theta=theta, contacts=False, gravity=False, drag=True, fluid=True, column_height=60.0)
+
+    a, b = column(1.0), column(0.5)
+    a.scale_fluid(np.sqrt(0.5))
+    far = (a.zc > bed.bed_top + 2.0) & (a.zc < a.zc[-1] - 2.0)
+    np.testing.assert_allclose(np.gradient(a.u, a.zc)[far], np.gradient(b.u, b.zc)[far], rtol=0.05)
+    np.testing.assert_allclose(a.u[far], b.u[far], rtol=0.03)
+    with pytest.raises(ValueError, match="factor"):
+        a.scale_fluid(0.0)
+    kw = dict(KW, stage_duration=20.0)
+    plain = dem.cessation(small_bed(), THETAS[:2], spinup=20.0, progress=False, relax_fluid=False, **kw)
+    scaled = dem.cessation(small_bed(), [THETAS[0], THETAS[0] * 0.999999], spinup=20.0, progress=False,
+                           relax_fluid="scale", **kw)
+    assert scaled.attrs["relax_fluid"] == "scale" and plain.attrs["relax_fluid"] == 0
+    np.testing.assert_array_equal(scaled.M_t.isel(Theta=0).values, plain.M_t.isel(Theta=0).values)
