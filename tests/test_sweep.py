@@ -407,6 +407,8 @@ def test_builtin_cessation_task_runs_one_series_per_grid_point(client, tmp_path)
         sweep.validate_config({**cfg, "cessation": {**cfg["cessation"], "thetas": [0.1, 0.2]}})
     with pytest.raises(sweep.ConfigError, match="relax_fluid"):
         sweep.validate_config({**cfg, "cessation": {**cfg["cessation"], "relax_fluid": "yes"}})
+    scaled = sweep.validate_config({**cfg, "cessation": {**cfg["cessation"], "relax_fluid": "scale"}})
+    assert scaled["cessation"]["relax_fluid"] == "scale"
 
 
 def test_stamp_refuses_outputs_inconsistent_with_the_grid_point():
