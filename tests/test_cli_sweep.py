@@ -157,6 +157,6 @@ def test_examples_are_valid_configs(path):
         assert cfg["options"]["scene"]["s"] == 2.65
     else:
         runs = sweep.plan(path)
-        assert len(runs) >= 2 and len({r["key"] for r in runs}) == len(runs)
+        assert runs and len({r["key"] for r in runs}) == len(runs)  # one series is a valid sweep (restitution)
     # every setting carries a comment (the examples are the format's documentation)
     assert text.count("#") >= 8
