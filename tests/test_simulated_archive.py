@@ -30,7 +30,7 @@ def test_series_opens_with_units_and_reproduces_its_threshold(path):
     for key in ("references", "history", "s", "Ga", "length", "layers", "dt_fraction", "kn",
                 "stage_duration", "seed", "column_height"):
         assert key in ds.attrs, key
-    assert ds.attrs["relax_fluid"] == 1  # every archived series used the relaxed stage start
+    assert ds.attrs["relax_fluid"] in (1, "scale")  # every archived series started its stages afresh
     for v in ("Theta", "M", "M_sem", "time_start", "n_windows", "M_t", "theta_rt", "theta_rt_std",
               "dM_dTheta", "theta_rt_model", "wall_time", "q_min", "m_min", "M_drift", "M_drift_sem"):
         assert v in ds.variables, v
