@@ -15,7 +15,7 @@ import xarray as xr
 from .. import dem
 from ..dem import Params
 from ..dem.params import LATE_FIELDS
-from ..dem.protocol import validate_cessation
+from ..dem.protocol import SCALE, validate_cessation
 from ..dem.runner import window_count
 from ..dem.scene import stable_fluid_interval
 from ..threshold import rebound_threshold
@@ -224,8 +224,8 @@ def _validate_dem_cessation(options: dict, grid_keys: tuple) -> dict:
         if not {"s", "Ga"} <= set(grid_keys):
             raise ConfigError("[cessation] relative_to = \"model\" needs s and Ga as grid keys")
         out["relative_to"] = "model"
-    if not (isinstance(out["relax_fluid"], bool) or out["relax_fluid"] == "scale"):
-        raise ConfigError(f"[cessation] relax_fluid = {out['relax_fluid']!r} must be true, false or \"scale\"")
+    if not (isinstance(out["relax_fluid"], bool) or out["relax_fluid"] == SCALE):
+        raise ConfigError(f"[cessation] relax_fluid = {out['relax_fluid']!r} must be true, false or \"{SCALE}\"")
     if start is not None:
         out["start"] = _start_file(start, grid_keys)
     try:
