@@ -342,7 +342,7 @@ def load_simulated(name: str = "simulated_thresholds") -> xr.Dataset:
         each series (``theta_rt``, ``theta_rt_std``, ...), the series' numerics
         (``length``, ``layers``, ``seed``, ... as variables) and ``series`` (the file's name).
         Stages a series did not run are NaN (the series stop once transport has ceased),
-        so ``sedxr.analysis.threshold_from_load(ds, m_err="M_sem")`` fits every condition.
+        so ``sedxr.analysis.threshold_from_load(ds)`` fits every condition (weighted by ``M_sem``).
         ``attrs``: provenance (``source``, ``history``, ``references``).
 
     Raises

@@ -112,7 +112,8 @@ def test_cli_prints_the_condition_table(capsys, tmp_path):
 
 def test_summaries_reproduce_the_bundled_files(tmp_path):
     """write_series_summaries on the committed archive gives the bundled summaries of
-    datasets/simulated_thresholds bit for bit, attributes included (but the date in history)."""
+    datasets/simulated_thresholds, attributes included (but the date in history).  Values to
+    1e-12: the fits' standard errors differ in the last digits between numpy releases."""
     written = sweep.write_series_summaries(ARCHIVE, tmp_path)
     table = sweep.cessation_thresholds(ARCHIVE)
     assert len(written) == table.sizes["series"] == 2
@@ -120,7 +121,9 @@ def test_summaries_reproduce_the_bundled_files(tmp_path):
     for path in written:
         with xr.open_dataset(path) as new, xr.open_dataset(bundled / path.name) as old:
             assert set(new.data_vars) == set(old.data_vars)
-            xr.testing.assert_identical(new.drop_attrs(), old.drop_attrs())
+            xr.testing.assert_allclose(new, old, rtol=1e-12, atol=0)
+            for name in new.variables:
+                assert new[name].attrs == old[name].attrs, name
             assert set(new.attrs) == set(old.attrs)
             for k in set(new.attrs) - {"history"}:
                 assert np.array_equal(new.attrs[k], old.attrs[k]), k

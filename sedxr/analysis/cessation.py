@@ -27,7 +27,7 @@ __all__ = ["threshold_from_load"]
 
 def threshold_from_load(obj, dim: str = "Theta", *, theta_min: float | None = None,
                         theta_max: float | None = None, n_points: int | None = None,
-                        m_min: float | None = None, m_err=None, absolute_sigma: bool | None = None,
+                        m_min: float | None = None, m_err="auto", absolute_sigma: bool | None = None,
                         on_error: str = "raise", source: str = "auto", levels=(0.6827, 0.95),
                         bootstrap: int = 0, seed: int = 0, ceased="auto", collapsed="auto") -> xr.Dataset:
     """Rebound threshold Θ_t^r from simulated loads, by linear extrapolation of M(Θ) to 0.
@@ -47,9 +47,13 @@ def threshold_from_load(obj, dim: str = "Theta", *, theta_min: float | None = No
         paper's choice of "points sufficiently near Θ_t^r" for viscous bedload.
     m_min : float, optional, [rho_p d]
         Exclude points with ``M <= m_min`` (creep at and below threshold, Section 4.1).
-    m_err : str or DataArray, optional
+    m_err : "auto", str, DataArray or None
         Standard errors of M for a weighted fit: a variable name of ``obj`` (for example
-        ``"M_sem"`` from ``time_average(..., errors=True)``) or a DataArray.
+        ``"M_sem"`` from ``time_average(..., errors=True)``) or a DataArray.  ``"auto"``
+        (default): ``"M_sem"`` where the Dataset holds it (the stages of
+        :func:`sedxr.dem.cessation`, :func:`sedxr.sweep.open_archive` and the bundled series,
+        so a plain call gives the threshold of their summaries and of ``sedxr archive
+        --thresholds``), else unweighted.  None: unweighted.
     absolute_sigma : bool, optional
         See :func:`sedxr.analysis.extrapolate_to_zero`.
     on_error : {"raise", "nan"}
@@ -101,6 +105,8 @@ def threshold_from_load(obj, dim: str = "Theta", *, theta_min: float | None = No
     >>> sweep = xr.combine_by_coords([run_a, run_b, run_c])           # doctest: +SKIP
     >>> threshold_from_load(sweep.sed.time_average(steady="M"))       # doctest: +SKIP
     """
+    if isinstance(m_err, str) and m_err == "auto":
+        m_err = "M_sem" if isinstance(obj, xr.Dataset) and "M_sem" in obj.variables else None
     if isinstance(obj, xr.Dataset):
         m = load(obj, source=source, ceased=ceased, dim=dim)
         gone = ceased_stages(obj, dim, stop_ratio=None if ceased == "auto" else ceased) if (
