@@ -26,7 +26,8 @@ def test_each_series_is_its_runs_fit_beside_the_model():
     for i in range(table.sizes["series"]):
         row = table.isel(series=i)
         with xr.open_dataset(ARCHIVE / str(row.file.item())) as ds:
-            fit = threshold_from_load(ds.load(), m_err="M_sem", on_error="nan", levels=None)
+            ds = ds.load()
+        fit = threshold_from_load(ds, m_err="M_sem", on_error="nan", levels=None)
         assert float(row.theta_rt) == float(fit.theta_rt)
         assert float(row.theta_rt_std) == float(fit.theta_rt_std)
         model = float(sedxr.rebound_threshold(float(row.s), float(row.Ga), drag="sphere").theta_rt)
@@ -35,7 +36,21 @@ def test_each_series_is_its_runs_fit_beside_the_model():
         entry = next(e for e in done if e["file"] == row.file.item())
         assert float(row.wall_time) == pytest.approx(entry["wall_time"], rel=1e-12)  # ran in one go
         assert int(row.seed) == entry["spec"]["point"]["seed"]
+        # grain volumes at the lowest fitted stage: its load (ceased stages have M = 0) over the slab
+        lowest = float(fit.used.where(fit.used, drop=True).Theta.min())
+        m_low = float(ds.M.sel(Theta=lowest))
+        assert float(row.grains) == pytest.approx(m_low * float(row.length) / (np.pi / 6), rel=1e-12)
     assert table.theta_rt_model.attrs["units"] == "1"
+
+
+def test_grains_in_transport_is_nan_without_a_threshold():
+    ds = xr.Dataset({"M": ("Theta", [0.02, 0.01])}, coords={"Theta": [0.2, 0.1]})
+    fit = xr.Dataset({"theta_rt": np.nan, "used": ("Theta", [True, True])}, coords={"Theta": [0.1, 0.2]})
+    assert np.isnan(sweep.thresholds.grains_in_transport(ds, fit, 400.0))
+    fit["theta_rt"] = 0.05
+    assert sweep.thresholds.grains_in_transport(ds, fit, 400.0) == pytest.approx(0.01 * 400 / (np.pi / 6))
+    fit["used"] = ("Theta", [False, True])  # the lowest fitted stage is Theta = 0.2
+    assert sweep.thresholds.grains_in_transport(ds, fit, 400.0) == pytest.approx(0.02 * 400 / (np.pi / 6))
 
 
 def _series(theta, seeds, s=2.65):

@@ -48,7 +48,7 @@ THRESHOLD_COLUMNS = [("s", "s", "{:g}"), ("Ga", "Ga", "{:g}"), ("length", "L", "
                      ("n_seeds", "seeds", "{:d}"), ("seeds", "Theta_t^r (each seed)", "{}"),
                      ("theta_rt", "mean", "{:.4f}"), ("spread", "spread", "{:.1%}"),
                      ("theta_rt_model", "model", "{:.4f}"), ("ratio", "ratio", "{:.2f}"),
-                     ("wall_time", "wall [s]", "{:.0f}")]
+                     ("grains", "grains", "{:.0f}"), ("wall_time", "wall [s]", "{:.0f}")]
 
 
 def _archive(args) -> None:

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from ..analysis import ceased_stages, model_comparison, steady_drift, threshold_from_load
+from ..analysis import ceased_stages, load, model_comparison, steady_drift, threshold_from_load
 from ..conventions import PAPER_REFERENCE
 from ..io import write_netcdf
 from ..meta import SedxrWarning, __version__
@@ -49,6 +49,23 @@ def setup_wall_time(entry, ds: xr.Dataset) -> float:
     spin = float(ds.attrs.get("spinup_wall_time", np.nan))
     rest = np.nan if wall is None else float(wall) - stages
     return rest if not np.isfinite(spin) or rest >= spin else spin
+
+
+GRAIN_VOLUME = math.pi / 6.0
+"""Volume of a grain of the mean diameter, in d^3: a load M [rho_p d] on a length L [d] of the
+quasi-2-D slab (one d wide) is M L / GRAIN_VOLUME such grains."""
+
+
+def grains_in_transport(ds: xr.Dataset, fit: xr.Dataset, length: float) -> float:
+    """Grain volumes in transport, M L / (pi d^3 / 6), at the lowest stage of the threshold fit.
+
+    The grains that carry the extrapolation nearest the threshold: where they are a few, the
+    series can die by a fluctuation above the rebound threshold (a finite-size effect; s = 1.1,
+    Ga = 100 on 400 d, README "Simulated thresholds").  NaN where the fit gave no threshold.
+    """
+    m = load(ds).sortby("Theta").where(fit["used"]).dropna("Theta")
+    ok = m.size and np.isfinite(float(fit["theta_rt"]))
+    return float(m.values[0]) * float(length) / GRAIN_VOLUME if ok else np.nan
 
 
 def _is_finished_series(entry) -> bool:
@@ -85,7 +102,8 @@ def cessation_thresholds(*archives, m_err: str = "M_sem", drag: str = "sphere") 
         of two configs of one archive, e.g. two restitutions, differ in it), ``s``, ``Ga``,
         ``length``, ``seed`` and the variables
         ``theta_rt``, ``theta_rt_std`` (the fit's standard error; NaN where no threshold could
-        be fitted), ``n_used``, ``n_stages``, ``wall_time`` [s: the stages' and the setup's,
+        be fitted), ``n_used``, ``n_stages``, ``grains`` (grain volumes in transport at the
+        lowest fitted stage, :func:`grains_in_transport`), ``wall_time`` [s: the stages' and the setup's,
         :func:`setup_wall_time`, over every session a resumed series ran in],
         ``theta_rt_model`` and ``ratio`` (simulated / model).
 
@@ -112,6 +130,7 @@ def cessation_thresholds(*archives, m_err: str = "M_sem", drag: str = "sphere") 
                          **{k: point.get(k, np.nan) for k in CONDITION_KEYS}, "seed": int(point.get("seed", 0)),
                          "theta_rt": float(fit.theta_rt), "theta_rt_std": float(fit.theta_rt_std),
                          "n_used": int(fit.n_used), "n_stages": ds.sizes["Theta"],
+                         "grains": grains_in_transport(ds, fit, point.get("length", ds.attrs.get("length", np.nan))),
                          "wall_time": wall})
     if not rows:
         raise ArchiveError(f"no finished dem.cessation run in {', '.join(map(str, archives))}")
@@ -119,7 +138,7 @@ def cessation_thresholds(*archives, m_err: str = "M_sem", drag: str = "sphere") 
     model = [float(rebound_threshold(r["s"], r["Ga"], drag=drag).theta_rt) for r in rows]
     col = lambda k: ("series", [r[k] for r in rows])  # noqa: E731
     out = xr.Dataset(
-        {k: col(k) for k in ("theta_rt", "theta_rt_std", "n_used", "n_stages", "wall_time")},
+        {k: col(k) for k in ("theta_rt", "theta_rt_std", "n_used", "n_stages", "grains", "wall_time")},
         coords={k: col(k) for k in ("archive", "file", "options", *CONDITION_KEYS, "seed")},
     )
     out["theta_rt_model"] = ("series", model)
@@ -129,6 +148,8 @@ def cessation_thresholds(*archives, m_err: str = "M_sem", drag: str = "sphere") 
     for k, u in units.items():
         out[k].attrs["units"] = u
     out.theta_rt.attrs["long_name"] = "simulated rebound threshold, load extrapolated to M = 0"
+    out.grains.attrs = {"units": "1", "long_name": "grain volumes in transport at the lowest fitted stage, "
+                                                   "M L / (pi d^3 / 6)"}
     out.theta_rt_model.attrs["long_name"] = f"rebound threshold of the analytical model ({drag} drag)"
     out.attrs = {"title": "sedxr cessation thresholds of sweep archives",
                  "method": f"sedxr.analysis.threshold_from_load(ds, m_err={m_err!r}) per run; "
@@ -151,7 +172,9 @@ def threshold_conditions(series: xr.Dataset) -> xr.Dataset:
         Dimension ``condition`` with the coordinates ``archive``, ``options``, ``s``, ``Ga``, ``length``
         and the variables ``n_seeds`` (series with a threshold), ``theta_rt`` (their mean),
         ``spread`` (sample standard deviation over the mean; NaN for one seed),
-        ``theta_rt_model``, ``ratio``, ``wall_time`` (summed over the seeds) and ``seeds``
+        ``theta_rt_model``, ``ratio``, ``grains`` (the fewest grain volumes in transport at a
+        seed's lowest fitted stage; NaN where the table has none), ``wall_time`` (summed over
+        the seeds) and ``seeds``
         (the thresholds of the seeds, in seed order, as text).
 
     Examples
@@ -183,9 +206,11 @@ def threshold_conditions(series: xr.Dataset) -> xr.Dataset:
         rows.append({**dict(zip(keys, cond)), "n_seeds": int(ok.sum()), "theta_rt": mean,
                      "spread": float(th[ok].std(ddof=1) / mean) if ok.sum() > 1 else np.nan,
                      "theta_rt_model": float(sub.theta_rt_model.values[0]),
+                     "grains": float(sub.grains.min()) if "grains" in sub.variables else np.nan,
                      "wall_time": float(sub.wall_time.sum()), "seeds": " ".join(f"{v:.4f}" for v in th)})
     col = lambda k: ("condition", [r[k] for r in rows])  # noqa: E731
-    out = xr.Dataset({k: col(k) for k in ("n_seeds", "theta_rt", "spread", "theta_rt_model", "wall_time", "seeds")},
+    out = xr.Dataset({k: col(k) for k in ("n_seeds", "theta_rt", "spread", "theta_rt_model", "grains", "wall_time",
+                                          "seeds")},
                      coords={k: col(k) for k in keys})
     out["ratio"] = out.theta_rt / out.theta_rt_model
     out.spread.attrs = {"units": "1", "long_name": "seed spread: sample standard deviation / mean"}
