@@ -125,6 +125,19 @@ def test_cli_prints_the_condition_table(capsys, tmp_path):
     assert "spread" in out.splitlines()[0] and " - " in out  # one seed: no spread
 
 
+def test_cli_prints_one_table_of_several_archives(capsys, tmp_path):
+    a, b = tmp_path / "first", tmp_path / "second"
+    for copy in (a, b):
+        shutil.copytree(ARCHIVE, copy, ignore=shutil.ignore_patterns(".*"))
+    assert main(["archive", str(a), str(b), "--thresholds"]) in (0, None)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split()[0] == "archive" and "options" not in lines[0]  # one config per archive
+    rows = sweep.threshold_conditions(sweep.cessation_thresholds(a)).sizes["condition"]
+    assert [ln.split()[0] for ln in lines[2:]] == ["first"] * rows + ["second"] * rows
+    assert main(["archive", str(a), str(b)]) == 2  # several archives only with --thresholds
+    assert "several archives only with --thresholds" in capsys.readouterr().err
+
+
 def test_summaries_reproduce_the_bundled_files(tmp_path):
     """write_series_summaries on the committed archive gives the bundled summaries of
     datasets/simulated_thresholds, attributes included (but the date in history).  Values to

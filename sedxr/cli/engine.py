@@ -6,6 +6,7 @@ Registered on the ``sedxr`` parser by :func:`add_commands`::
     sedxr sweep examples/sweep_small.toml            # resumable; rerun to finish
     sedxr archive examples/sweep_small               # counts, grid, failed runs
     sedxr archive examples/campaign_bedload --thresholds   # Θ_t^r of each cessation series
+    sedxr archive examples/campaign_bedload examples/campaign_bedload_length --thresholds  # one table
 
 The config formats are described in :mod:`sedxr.sweep` and in the commented examples under
 ``examples/``.  Invalid configs raise :class:`sedxr.sweep.ConfigError` (a ``ValueError``),
@@ -56,14 +57,20 @@ def _archive(args) -> None:
     from .model import format_table
 
     if args.thresholds:
-        table = sweep.threshold_conditions(sweep.cessation_thresholds(args.path))
-        # configs of one archive that differ in more than the grid: tell their rows apart
-        several = len(set(table.options.values.tolist())) > 1
-        print(format_table(table, [("options", "options", "{}")] * several + THRESHOLD_COLUMNS))
-    elif args.json:
-        print(json.dumps(sweep.counts(args.path)))
+        table = sweep.threshold_conditions(sweep.cessation_thresholds(*args.path))
+        # rows of several archives, or of configs of one archive that differ in more than the grid
+        archives = len(set(table.archive.values.tolist())) > 1
+        options = len(set(zip(table.archive.values.tolist(), table.options.values.tolist()))) > len(
+            set(table.archive.values.tolist()))
+        print(format_table(table, [("archive", "archive", "{}")] * archives + [("options", "options", "{}")] * options
+                           + THRESHOLD_COLUMNS))
+        return
+    if len(args.path) > 1:
+        raise ValueError(f"{len(args.path)} archives given: several archives only with --thresholds")
+    if args.json:
+        print(json.dumps(sweep.counts(args.path[0])))
     else:
-        print(sweep.describe(args.path))
+        print(sweep.describe(args.path[0]))
 
 
 def add_commands(subparsers) -> None:
@@ -100,7 +107,7 @@ def add_commands(subparsers) -> None:
     s.set_defaults(func=_sweep)
 
     a = subparsers.add_parser("archive", help="what a sweep archive holds: counts, grid, failed runs")
-    a.add_argument("path", help="archive folder")
+    a.add_argument("path", nargs="+", help="archive folder (several with --thresholds: one table)")
     a.add_argument("--json", action="store_true", help="print only the counts, as JSON")
     a.add_argument("--thresholds", action="store_true",
                    help="the rebound threshold of each dem.cessation series, seeds combined, beside the model")
