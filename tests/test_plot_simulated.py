@@ -58,11 +58,14 @@ def test_cli_writes_png_and_netcdf(tmp_path):
 
 def test_campaign_set_gives_every_condition_with_a_threshold():
     """The campaign's grid (one series per condition): every finite simulated threshold becomes a
-    star of Figure 3, and a condition whose transport stopped before a fit (NaN) is left out."""
+    star of Figure 3, and a condition whose transport stopped before a fit (NaN) is left out, as
+    are the Figure 2c series (Q(Θ) far above threshold: Ho's extrapolates to 2.5x the model)."""
     data = simulated.simulated_figure_data("simulated_campaign")
     ds = load_simulated("simulated_campaign")
-    fit = threshold_from_load(ds, m_err="M_sem", levels=None, on_error="nan")
-    finite = fit.theta_rt.stack(c=("s", "Ga")).dropna("c")
+    fit = threshold_from_load(ds, levels=None, on_error="nan")
+    q_only = ds.series.astype(str).str.startswith(simulated.FIGURE2C_GROUP)
+    assert int(q_only.sum()) == 2 and int((fit.theta_rt.notnull() & q_only).sum()) == 1
+    finite = fit.theta_rt.where(~q_only).stack(c=("s", "Ga")).dropna("c")
     f3 = data["figure3"]
     assert f3.sizes["sim"] == finite.sizes["c"] >= 6
     assert sorted(zip(f3.sim_s.values.tolist(), f3.sim_Ga.values.tolist(), strict=True)) == sorted(

@@ -35,7 +35,8 @@ def simulated_figure_data(name: str = "simulated_thresholds", *, drag: str = "sp
     dict of str to Dataset
         ``"figure3"``: the validation-diagram data (:func:`sedxr.plot.validation_diagram_data`)
         plus the simulated thresholds ``sim_theta_rt`` (``sim_theta_rt_std``) at ``sim_s``,
-        ``sim_Ga`` over ``sim``, and the sphere-drag model ``sim_model_line`` (sim, Ga) at each
+        ``sim_Ga`` over ``sim`` (none from the Figure 2c series, whose stages lie far above
+        their threshold), and the sphere-drag model ``sim_model_line`` (sim, Ga) at each
         simulated s; ``"figure4_5"``: :func:`sedxr.analysis.model_comparison` of the stages
         that entered the threshold fits; ``"figure8"``: the load ``M`` (M = 0 at ceased
         stages), its errors, the fit and the decays ``M_t`` over ``stage_time``;
@@ -53,7 +54,11 @@ def simulated_figure_data(name: str = "simulated_thresholds", *, drag: str = "sp
     from .diagrams import validation_diagram_data
 
     ds = load_simulated(name)
-    fit = threshold_from_load(ds, m_err="M_sem", levels=None, on_error="nan")
+    fit = threshold_from_load(ds, levels=None, on_error="nan")
+    if "series" in ds:  # the Figure 2c series are Q(Θ) far above threshold: no threshold from them
+        q_only = ds["series"].astype(str).str.startswith(FIGURE2C_GROUP)
+        fit = fit.where(~q_only)
+        fit["used"] = fit["used"].fillna(False).astype(bool)
     used = fit["used"].reindex_like(ds["M"]).fillna(False).astype(bool)
     layer = ["Vx", "Vz", "Z", "Ux", "mu_b"]
     stages = ds.assign({k: ds[k].where(used) for k in layer})
