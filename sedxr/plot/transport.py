@@ -23,9 +23,11 @@ def _axes(axes, n, size=(4.0, 3.4)):
 
 
 def _groups(cmp: xr.Dataset, by: str = "Ga"):
-    """(label, sub-dataset) pairs, one per value of ``by`` when it is a dimension."""
+    """(label, sub-dataset) pairs, one per value of ``by`` when it is a dimension and that value
+    has a simulated stage (``Vx``): a grid's empty cells get no legend entry."""
     if by in cmp.dims:
-        return [(f"{by} = {float(v):g}", cmp.sel({by: v})) for v in cmp[by].values]
+        subs = [(f"{by} = {float(v):g}", cmp.sel({by: v})) for v in cmp[by].values]
+        return [(k, g) for k, g in subs if "Vx" not in g or bool(g["Vx"].notnull().any())] or [(None, cmp)]
     return [(None, cmp)]
 
 
