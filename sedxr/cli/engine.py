@@ -59,11 +59,10 @@ def _archive(args) -> None:
     if args.thresholds:
         table = sweep.threshold_conditions(sweep.cessation_thresholds(*args.path))
         # rows of several archives, or of configs of one archive that differ in more than the grid
-        archives = len(set(table.archive.values.tolist())) > 1
-        options = len(set(zip(table.archive.values.tolist(), table.options.values.tolist()))) > len(
-            set(table.archive.values.tolist()))
-        print(format_table(table, [("archive", "archive", "{}")] * archives + [("options", "options", "{}")] * options
-                           + THRESHOLD_COLUMNS))
+        names = table.archive.values.tolist()
+        archives, configs = set(names), set(zip(names, table.options.values.tolist()))
+        print(format_table(table, [("archive", "archive", "{}")] * (len(archives) > 1)
+                           + [("options", "options", "{}")] * (len(configs) > len(archives)) + THRESHOLD_COLUMNS))
         return
     if len(args.path) > 1:
         raise ValueError(f"{len(args.path)} archives given: several archives only with --thresholds")
