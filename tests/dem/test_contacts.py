@@ -214,18 +214,28 @@ def test_invalid_scene_parameters_raise():
         dem.Scene([0.5, 1.5], [1, 1], [1, 1], length=2.0)
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(9))
 def test_contact_list_matches_brute_force(seed):
     """Cell-list pairs equal the O(N^2) search, in the same key order (i < j, by i then j).
 
     Periodic in x (pairs across the seam), glued-glued pairs left out, a few grains far
-    above the bed (the cells do not span the height), random sizes and per-grain skins.
+    above the bed (the cells do not span the height), random sizes and per-grain skins:
+    uniform, spread, or the stepper's case of most grains at the floor and a few fast ones
+    with wide shares (searched one by one, some of them with equal shares), on domains
+    from three cells up.
     """
     from sedxr.dem.kernels.contacts import build_pairs
 
     rng = np.random.default_rng(seed)
     n = int(rng.integers(50, 400))
-    h = rng.uniform(0.02, 0.5, n) if seed % 2 else np.full(n, rng.uniform(0.02, 0.5))
+    if seed % 3 == 0:
+        h = np.full(n, rng.uniform(0.02, 0.5))
+    elif seed % 3 == 1:
+        h = rng.uniform(0.02, 0.5, n)
+    else:
+        h = np.full(n, 0.125)
+        fast = rng.choice(n, n // 10, replace=False)
+        h[fast] = rng.choice([0.3, 0.7, 2.0], fast.size)
     d = rng.uniform(0.8, 1.2, n)
     L = max(float(rng.uniform(5.0, 40.0)), 3.0 * (d.max() + 2 * h.max()) + 0.1)
     x = rng.uniform(0, L, n)

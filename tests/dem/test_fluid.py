@@ -7,7 +7,7 @@ import pytest
 
 from sedxr import SedxrWarning, dem
 from sedxr.dem.kernels import stepper as K
-from sedxr.dem.kernels.fluid import deposit, gather, march_mixing_length, slice_fraction, steady_profile
+from sedxr.dem.kernels.fluid import deposit, deposit2, gather, march_mixing_length, slice_fraction, steady_profile
 
 from restart_check import assert_restart_is_bitwise
 from static_check import assert_stays_static
@@ -178,6 +178,34 @@ def test_deposit_conserves_total():
     ones = np.empty(n)
     gather(z, d, np.ones(sc.zc.size), sc.zf, sc.n_uniform, sc.params.dz, np.ones(n), ones)
     np.testing.assert_allclose(ones, 1.0, rtol=1e-13)  # a grain's fractions sum to one
+
+
+def test_deposit_and_gather_match_the_slice_fractions():
+    """The walks of deposit, deposit2 and gather equal their definition, the sum over cells of
+    slice_fraction (each overlap computed on its own), to 1e-13: grains cut by the wall,
+    grains across the end of the uniform cells, grains far up in the stretched cells."""
+    sc = dem.fluid_column(2.65, 20.0, 0.1, height=60.0)
+    zf, nu_, dz, area = sc.zf, sc.n_uniform, sc.params.dz, 7.0
+    rng = np.random.default_rng(3)
+    z = np.concatenate([rng.uniform(0.1, 0.6, 20), zf[nu_] + rng.uniform(-0.7, 0.7, 20),
+                        rng.uniform(0.5, 55.0, 60)])
+    d = rng.uniform(0.8, 1.2, z.size)
+    w, w2, field = rng.normal(size=z.size), rng.normal(size=z.size), rng.normal(size=sc.zc.size)
+    lo = np.concatenate([[-1e300], zf[1:-1]])
+    hi = np.concatenate([zf[1:-1], [1e300]])
+    f = np.array([[slice_fraction(zi, 0.5 * di, a, b) for a, b in zip(lo, hi)] for zi, di in zip(z, d)])
+    vol = area * np.diff(zf)
+    want, want2 = (w @ f) / vol, (w2 @ f) / vol
+    out, out2, one = np.zeros(zf.size - 1), np.zeros(zf.size - 1), np.zeros(zf.size - 1)
+    deposit2(z, d, w, w2, zf, nu_, dz, area, out, out2)
+    deposit(z, d, w, zf, nu_, dz, area, one)
+    scale = np.abs(want).max()
+    np.testing.assert_allclose(out, want, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(out2, want2, rtol=0, atol=1e-13 * np.abs(want2).max())
+    np.testing.assert_array_equal(one, out)  # deposit2's first field is deposit's
+    got = np.empty(z.size)
+    gather(z, d, field, zf, nu_, dz, w, got)
+    np.testing.assert_allclose(got, w * (f @ field), rtol=1e-13, atol=1e-13 * np.abs(w * (f @ field)).max())
 
 
 def _moving_bed(**params):

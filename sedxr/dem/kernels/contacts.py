@@ -34,6 +34,11 @@ def min_image(dx, L):
     return dx
 
 
+# grains whose skin share exceeds this many times the smallest are searched one by one
+# (see build_pairs): the cells stay sized for the many slow grains
+WIDE = 2.0
+
+
 @njit
 def build_pairs(x, z, d, h, mobile, L, out_pi, out_pj):
     """Verlet neighbour list from a cell list (periodic in x), sorted by key ``i*N + j``.
@@ -59,27 +64,38 @@ def build_pairs(x, z, d, h, mobile, L, out_pi, out_pj):
 
     Notes
     -----
-    Cells are squares of side ``max(d) + 2 max(h)``; a particle's cell key is
-    ``iz * nx + ix``.  Particles are sorted by key; the occupied cells (runs of equal keys)
-    are visited in key order and each meets its half stencil (itself, right, the three
-    cells above).  Those neighbours' keys grow with the cell's, so each is found by a
-    pointer that only moves forward (a binary search only across the periodic seam):
-    O(N) after the sort, and memory does not grow with the height of the domain
-    (saltating grains far above the bed cost nothing).  The pairs are then ordered by a
-    counting sort on ``i`` and an insertion sort of the few ``j`` of each ``i``.
+    Grains with ``h_i <= WIDE min(h)`` are narrow, the others (the few fast ones) wide.
+    Cells are squares of side ``max(d) + 2 h_n``, ``h_n`` the largest narrow share; a
+    particle's cell key is ``iz * nx + ix``.  Particles are sorted by key; the occupied cells
+    (runs of equal keys) are visited in key order and each meets its half stencil (itself,
+    right, the three cells above) for the narrow pairs.  Those neighbours' keys grow with
+    the cell's, so each is found by a pointer that only moves forward (a binary search only
+    across the periodic seam): O(N) after the sort, and memory does not grow with the
+    height of the domain (saltating grains far above the bed cost nothing).  Each wide
+    grain then searches the cells within ``(d_i + max(d))/2 + 2 h_i`` of it and lists its
+    pairs with the narrow grains and with the wide grains of a smaller share (ties: of a
+    larger index), which that radius covers; so a fast grain's wide share does not enlarge
+    the cells of the whole bed.  The pairs are then ordered by a counting sort on ``i`` and
+    an insertion sort of the few ``j`` of each ``i``.
     """
     n = x.shape[0]
     if n < 2:
         return 0
     cap = out_pi.shape[0]
     dmax = 0.0
-    hmax = 0.0
+    hmin = h[0]
     zmin = z[0]
     for i in range(n):
         dmax = max(dmax, d[i])
-        hmax = max(hmax, h[i])
+        hmin = min(hmin, h[i])
         zmin = min(zmin, z[i])
-    cell = dmax + 2.0 * hmax
+    wide = np.empty(n, dtype=np.bool_)
+    hn = 0.0
+    for i in range(n):
+        wide[i] = h[i] > WIDE * hmin
+        if not wide[i]:
+            hn = max(hn, h[i])
+    cell = dmax + 2.0 * hn
     nx = int(L / cell)  # the Scene guarantees nx >= 3 (each stencil cell distinct)
     cw = L / nx
     keys = np.empty(n, dtype=np.int64)
@@ -132,10 +148,12 @@ def build_pairs(x, z, d, h, mobile, L, out_pi, out_pj):
                     continue
             for a in range(ustart[c], ustart[c + 1]):
                 i = order[a]
+                if wide[i]:
+                    continue
                 lo = a + 1 if s == 0 else ustart[b]
                 for e in range(lo, ustart[b + 1]):
                     j = order[e]
-                    if mobile[i] == 0 and mobile[j] == 0:
+                    if wide[j] or (mobile[i] == 0 and mobile[j] == 0):
                         continue
                     dx = min_image(x[j] - x[i], L)
                     dzz = z[j] - z[i]
@@ -146,6 +164,48 @@ def build_pairs(x, z, d, h, mobile, L, out_pi, out_pj):
                         out_pi[m] = min(i, j)
                         out_pj[m] = max(i, j)
                         m += 1
+    seg = np.empty(4, dtype=np.int64)  # key ranges of one row of a wide grain's search
+    for i in range(n):
+        if not wide[i]:
+            continue
+        reach = 0.5 * (d[i] + dmax) + 2.0 * h[i]
+        kx = int(reach / cw) + 1
+        kz = int(reach / cell) + 1
+        iz0 = keys[i] // nx
+        ix0 = keys[i] - iz0 * nx
+        for iz in range(max(iz0 - kz, 0), iz0 + kz + 1):
+            row = iz * nx
+            lo, hi = ix0 - kx, ix0 + kx
+            ns = 1
+            if hi - lo + 1 >= nx:  # the whole row, each cell once
+                seg[0], seg[1] = row, row + nx - 1
+            elif lo < 0:
+                seg[0], seg[1], seg[2], seg[3] = row + lo + nx, row + nx - 1, row, row + hi
+                ns = 2
+            elif hi >= nx:
+                seg[0], seg[1], seg[2], seg[3] = row + lo, row + nx - 1, row, row + hi - nx
+                ns = 2
+            else:
+                seg[0], seg[1] = row + lo, row + hi
+            for q in range(ns):
+                c = np.searchsorted(ukey[:nu], seg[2 * q])
+                while c < nu and ukey[c] <= seg[2 * q + 1]:
+                    for e in range(ustart[c], ustart[c + 1]):
+                        j = order[e]
+                        if j == i or (mobile[i] == 0 and mobile[j] == 0):
+                            continue
+                        if wide[j] and (h[j] > h[i] or (h[j] == h[i] and j < i)):
+                            continue  # listed from j's search
+                        dx = min_image(x[j] - x[i], L)
+                        dzz = z[j] - z[i]
+                        rc = 0.5 * (d[i] + d[j]) + h[i] + h[j]
+                        if dx * dx + dzz * dzz < rc * rc:
+                            if m >= cap:
+                                return -1
+                            out_pi[m] = min(i, j)
+                            out_pj[m] = max(i, j)
+                            m += 1
+                    c += 1
     # order by key: counting sort on i, then insertion sort of each i's partners
     ti = out_pi[:m].copy()
     tj = out_pj[:m].copy()

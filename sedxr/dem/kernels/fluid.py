@@ -16,7 +16,7 @@ import numpy as np
 from ..._numba import njit
 
 __all__ = [
-    "cell_of", "interp_u", "slice_fraction", "deposit", "gather", "volume_fraction",
+    "cell_of", "interp_u", "slice_fraction", "deposit", "deposit2", "gather", "volume_fraction",
     "march_mixing_length", "implicit_update", "steady_profile", "camenen_drag",
 ]
 
@@ -71,33 +71,55 @@ def slice_fraction(zp, r, a, b):
 
 
 @njit
-def _slice_walk(z, d, w, zf, nu_, dz, area, field, out, to_grid):
+def _slice_walk(z, d, w, w2, zf, nu_, dz, area, field, out, out2, to_grid):
     """Visit the cells each grain overlaps, with the grain's volume fraction ``f_ik`` in each.
 
-    ``to_grid``: ``out[k] += w_i f_ik / (area dz_k)`` (:func:`deposit`); else
+    ``to_grid``: ``out[k] += w_i f_ik / (area dz_k)``, and with a non-empty ``w2`` also
+    ``out2[k] += w2_i f_ik / (area dz_k)`` (two fields in one walk, :func:`deposit2`); else
     ``out[i] = w_i sum_k f_ik field_k`` (:func:`gather`; ``out`` may be ``w``).
+    ``f_ik`` is :func:`slice_fraction`'s segment volume (to round-off); the walk evaluates
+    each face's part once (the face above a cell is the one below the next) and divides
+    only once per grain and per cell of the grid, not per overlap (divisions were most of
+    its cost).
     """
     nc = zf.shape[0] - 1
+    two = w2.shape[0] > 0
+    inv_vol = np.empty(nc if to_grid else 0)
+    for k in range(inv_vol.shape[0]):
+        inv_vol[k] = 1.0 / (area * (zf[k + 1] - zf[k]))
     for i in range(z.shape[0]):
-        if w[i] == 0.0:
+        if w[i] == 0.0 and not (two and w2[i] != 0.0):
             if not to_grid:
                 out[i] = 0.0
             continue
+        zp = z[i]
         r = 0.5 * d[i]
-        k = cell_of(z[i] - r, zf, nu_, dz)
-        top = z[i] + r
+        c = 0.75 / (r * r * r)
+        k = cell_of(zp - r, zf, nu_, dz)
+        top = zp + r
+        lo = max((zf[k] if k > 0 else -1e300) - zp, -r)
+        glo = r * r * lo - lo * lo * lo / 3.0
         acc = 0.0
         while k < nc:
-            f = slice_fraction(z[i], r, zf[k] if k > 0 else -1e300, zf[k + 1] if k < nc - 1 else 1e300)
-            if to_grid:
-                out[k] += w[i] * f / (area * (zf[k + 1] - zf[k]))
-            else:
-                acc += f * field[k]
+            hi = min((zf[k + 1] if k < nc - 1 else 1e300) - zp, r)
+            ghi = r * r * hi - hi * hi * hi / 3.0
+            if hi > lo:
+                if to_grid:
+                    out[k] += (w[i] * c) * (ghi - glo) * inv_vol[k]
+                    if two:
+                        out2[k] += (w2[i] * c) * (ghi - glo) * inv_vol[k]
+                else:
+                    acc += (ghi - glo) * field[k]
             if zf[k + 1] >= top:
                 break
+            if hi > -r:
+                lo, glo = hi, ghi
+            else:  # a face still below the grain (rounding in cell_of)
+                lo = -r
+                glo = r * r * lo - lo * lo * lo / 3.0
             k += 1
         if not to_grid:
-            out[i] = w[i] * acc
+            out[i] = w[i] * c * acc
 
 
 @njit
@@ -109,14 +131,20 @@ def deposit(z, d, w, zf, nu_, dz, area, out):
     density per unit total volume.  The fractions of a grain sum to one when it lies
     above the wall, so deposits conserve ``sum_i w_i`` exactly (momentum bookkeeping).
     """
-    _slice_walk(z, d, w, zf, nu_, dz, area, out, out, True)
+    _slice_walk(z, d, w, np.empty(0), zf, nu_, dz, area, out, out, np.empty(0), True)
+
+
+@njit
+def deposit2(z, d, w, w2, zf, nu_, dz, area, out, out2):
+    """:func:`deposit` of ``w`` into ``out`` and of ``w2`` into ``out2`` in one walk."""
+    _slice_walk(z, d, w, w2, zf, nu_, dz, area, out, out, out2, True)
 
 
 @njit
 def gather(z, d, field, zf, nu_, dz, w, out):
     """The transpose of :func:`deposit`: ``out_i = w_i sum_k f_ik field_k``, the grain's
     volume-weighted average of a cell field times ``w_i`` (``out`` may be ``w``)."""
-    _slice_walk(z, d, w, zf, nu_, dz, 1.0, field, out, False)
+    _slice_walk(z, d, w, np.empty(0), zf, nu_, dz, 1.0, field, out, np.empty(0), False)
 
 
 @njit

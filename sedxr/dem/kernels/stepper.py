@@ -35,7 +35,16 @@ from .contacts import (
     pair_forces,
     wall_forces,
 )
-from .fluid import camenen_drag, deposit, gather, implicit_update, interp_u, march_mixing_length, volume_fraction
+from .fluid import (
+    camenen_drag,
+    deposit,
+    deposit2,
+    gather,
+    implicit_update,
+    interp_u,
+    march_mixing_length,
+    volume_fraction,
+)
 
 # prm
 P_DT, P_KN, P_GN, P_KT, P_GT, P_MU, P_SKIN, P_L, P_ZWALL, P_RHOF, P_NU, P_THETA, \
@@ -56,8 +65,9 @@ N_ERR = 5
 B_TOP, B_WALL, B_DRAG_FLUID, B_DRAG_GRAINS = range(4)
 N_BUD = 4
 # a grain's share of the Verlet skin lasts it about this many steps at its speed of the last
-# list build (between skin/2 and 2 skin; see rebuild_pairs)
+# list build (between skin/2 and SKIN_CAP skin; see rebuild_pairs)
 SKIN_STEPS = 25
+SKIN_CAP = 8.0
 
 OK, ERR_OVERFLOW, ERR_OVERLAP, ERR_NONFINITE, ERR_SPEED = 0, 1, 2, 3, 4
 
@@ -332,10 +342,12 @@ def rebuild_pairs(g, pr, ctl):
     Each grain gets its own share ``h_i`` of the skin: a pair is listed when its gap is below
     ``h_i + h_j``, and the list is rebuilt once any grain may have moved ``h_i`` (see
     :func:`advance`), which keeps every unlisted pair apart.  ``h_i = |v_i| SKIN_STEPS dt``
-    within ``[skin/2, 2 skin]`` (and within what keeps three cells across the domain): slow
-    grains keep the plain half skin, a saltating grain gets a wider one, so that it no longer
-    forces a rebuild of the whole list every few steps (measured, s = 2000, Ga = 10 on 400 d:
-    every 3 steps with the uniform skin).
+    within ``[skin/2, SKIN_CAP skin]`` (and within what keeps three cells across the
+    domain): slow grains keep the plain half skin, a saltating grain gets a wider one, so
+    that it no longer forces a rebuild of the whole list every few steps (measured, s = 2000,
+    Ga = 10 on 400 d: every 3 steps with the uniform skin, every 5 with the cap at 2 skin,
+    every 23 at 8 skin).  The wide shares cost little: :func:`.contacts.build_pairs` sizes
+    its cells by the narrow ones and searches around each wide grain.
     """
     ist = ctl.ist
     prm = ctl.prm
@@ -344,9 +356,9 @@ def rebuild_pairs(g, pr, ctl):
     dmax = 0.0
     for i in range(n):
         dmax = max(dmax, g.d[i])
-    # nx >= 3 cells of dmax + 2 max(h) across L (the Scene ensures L >= 3 (dmax + skin)); a hair
-    # under half the room, so that rounding cannot make it two
-    hcap = min(2.0 * skin, 0.4995 * (L / 3.0 - dmax))
+    # any pair's reach dmax + 2 max(h) stays under L/3 (the Scene ensures L >= 3 (dmax +
+    # skin)); a hair under, so that rounding cannot make it more
+    hcap = min(SKIN_CAP * skin, 0.4995 * (L / 3.0 - dmax))
     vx_, vz_, hskin_ = g.vx, g.vz, g.hskin
     for i in range(n):
         h = math.sqrt(vx_[i] * vx_[i] + vz_[i] * vz_[i]) * (SKIN_STEPS * dt)
@@ -562,7 +574,21 @@ def fluid_step(g, col, ctl, area, nsub):
     for i in range(g.z.shape[0]):
         fdacc_[i] /= nsub
         tot += fdacc_[i]
-    deposit(g.z, g.d, fdacc_, col.zf, nu_, dz, area, col.fgrid)
+    implicit = flg[F_IMPLICIT] == 1
+    diag = col.zerog
+    slope = np.empty(g.z.shape[0] if implicit else 0)
+    if implicit:
+        rhof, nu, zc, u = prm[P_RHOF], prm[P_NU], col.zc, col.u
+        # the slopes: awake grains at their velocity, the others at rest
+        for i in range(g.z.shape[0]):
+            vxi = g.vx[i] if awake_[i] == 1 else 0.0
+            vzi = g.vz[i] if awake_[i] == 1 else 0.0
+            slope[i] = drag_slope(interp_u(g.z[i], zc, u, nu_, dz) - vxi, -vzi, g.d[i], rhof, nu)
+        diag = col.gdiag
+        diag[:] = 0.0
+        deposit2(g.z, g.d, fdacc_, slope, col.zf, nu_, dz, area, col.fgrid, diag)  # one walk for both
+    else:
+        deposit(g.z, g.d, fdacc_, col.zf, nu_, dz, area, col.fgrid)
     fdacc_[:] = 0.0
     if flg[F_WEIGHT] == 1 or prm[P_PHIM] > 0.0:
         volume_fraction(g.z, g.d, col.zf, nu_, dz, area, col.phig)
@@ -570,28 +596,17 @@ def fluid_step(g, col, ctl, area, nsub):
         for k in range(nc):
             col.fgrid[k] /= max(1.0 - col.phig[k], 0.05)
     dtf = nsub * dt
-    implicit = flg[F_IMPLICIT] == 1
-    diag = col.zerog
     if implicit:
-        rhof, nu, zc, u = prm[P_RHOF], prm[P_NU], col.zc, col.u
-        # the slopes in fdacc (zero again below): awake grains at their velocity, the others at rest
-        for i in range(g.z.shape[0]):
-            vxi = g.vx[i] if awake_[i] == 1 else 0.0
-            vzi = g.vz[i] if awake_[i] == 1 else 0.0
-            fdacc_[i] = drag_slope(interp_u(g.z[i], zc, u, nu_, dz) - vxi, -vzi, g.d[i], rhof, nu)
-        diag = col.gdiag
-        diag[:] = 0.0
-        deposit(g.z, g.d, fdacc_, col.zf, nu_, dz, area, diag)
         for k in range(nc):
-            col.uold[k] = u[k]
-            col.fgrid[k] -= diag[k] * u[k]
+            col.uold[k] = col.u[k]
+            col.fgrid[k] -= diag[k] * col.u[k]
     taub = implicit_update(col.u, col.lf, col.zc, col.zf, prm[P_NU], prm[P_THETA], prm[P_RHOF], dtf,
                            col.fgrid, diag, col.sa, col.sb, col.sc, col.sr)
     if implicit:
         for k in range(nc):
             col.fgrid[k] += diag[k] * col.u[k]  # the force the fluid received
             col.uold[k] = col.u[k] - col.uold[k]
-        gather(g.z, g.d, col.uold, col.zf, nu_, dz, fdacc_, fdacc_)
+        gather(g.z, g.d, col.uold, col.zf, nu_, dz, slope, fdacc_)
         for i in range(g.z.shape[0]):
             tot += fdacc_[i]  # the grain's share of the correction force
             if awake_[i] == 1:
