@@ -7,7 +7,8 @@
    this kind of machine (docs/dem_model.md): Yade HydroForceEngine 0.74 M (coupled, mobile
    grains), LAMMPS gran/hooke/history 9.5 M (dry).
 2. scaling with the number of grains (1k, 4k, 16k).
-3. time per part (contacts, integration + drag, fluid, sampling).
+3. time per part (contacts, integration + drag, fluid, sampling) in bedload and in saltation
+   (the thin bed at t_c/15 of the paper-scale series).
 4. speed against error: dt/t_c, kn and the fluid update interval against Q, M, run time.
 """
 
@@ -18,6 +19,8 @@ import time
 
 import numba
 import numpy as np
+from bench_absorb import CONFIGS
+from bench_sleep import saltation
 
 from sedxr import dem
 from sedxr.dem import runner
@@ -143,14 +146,20 @@ def main():
         base = base or allr
         print(f"   {sc.n:6d} grains: {allr / 1e6:6.2f} M ps/s  (cost per grain-step x{base / allr:.2f} vs smallest)")
 
-    print("\n3. time per part (coupled bed, ~2,500 grains, in transport), microseconds per step")
-    sc = bed(250)
-    sc.step(int(5.0 / sc.params.dt))
-    total, out = parts(sc)
-    for k, v in out.items():
-        print(f"   {k:>38}: {v * 1e6:9.1f} us  ({100 * v / total:5.1f} % of a step)")
-    print(f"   {'one full step':>38}: {total * 1e6:9.1f} us ({sc.n} grains); sampling runs once per "
-          f"{max(1, round(0.05 / sc.params.dt))} steps by default")
+    print("\n3. time per part, microseconds per step")
+    bedload = bed(250)
+    bedload.step(int(5.0 / bedload.params.dt))
+    thin = CONFIGS["thin, dt/15"]
+    scenes = (("coupled bed in transport, ~2,500 grains", bedload),
+              ("saltation, s = 2000, Ga = 10, 400 d, 6 rows + zone, t_c/15 implicit",
+               saltation(400.0, thin["layers"], params=thin["params"], spinup=20.0, settle=10.0)))
+    for label, sc in scenes:
+        total, out = parts(sc)
+        print(f"   {label}")
+        for k, v in out.items():
+            print(f"   {k:>38}: {v * 1e6:9.1f} us  ({100 * v / total:5.1f} % of a step)")
+        print(f"   {'one full step':>38}: {total * 1e6:9.1f} us ({sc.n} grains); sampling runs once per "
+              f"{max(1, round(0.05 / sc.params.dt))} steps by default")
 
     speed_vs_error(60, 10.0 if not args.quick else 4.0, args.quick)
 

@@ -5,8 +5,10 @@
         --speeds 0.1 1 10 60
 
 Prints, per e: the time step (dt/t_c, gamma_n dt), the measured restitution over size
-pairs in [0.8, 1.2] and approach speeds 0.1-10 (three contact phases each), and the largest
-error relative to the tolerance max(1 % of e, 0.002).  A verification table, not a timing.
+pairs in [0.8, 1.2] and approach speeds 0.1-10 (``dem.binary_restitution``, the contact
+beginning at five phases of a step), and the largest error relative to the tolerance
+max(1 % of e, 0.002).  A verification table, not a timing.  A Scene refuses a step coarser
+than the default where that error exceeds 1 (``dem.scene.check_step_restitution``).
 ``--dt-fractions``: the same at other steps than the default t_c/50 (the error against the
 step: how coarse a step a scene at a given e may use; 60 sqrt(g~ d) is a saltating impact at
 s = 2000).
@@ -16,29 +18,11 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import math
 
 import numpy as np
 
 from sedxr import dem
-
-
-def collide(scene, max_steps=20000):
-    """Relative normal velocity ratio of a head-on collision, stepping one step at a time."""
-    rs = 0.5 * scene.d.sum()
-
-    def overlap():
-        return rs - math.hypot(scene.x[1] - scene.x[0], scene.z[1] - scene.z[0])
-
-    v0 = scene.vx[0] - scene.vx[1]
-    touched = False
-    for _ in range(max_steps):
-        scene.step(1)
-        if overlap() > 0:
-            touched = True
-        elif touched:
-            return -(scene.vx[0] - scene.vx[1]) / v0
-    raise RuntimeError("grains did not separate")
+from sedxr.dem.scene import STEP_PHASES
 
 
 def main():
@@ -55,9 +39,8 @@ def main():
     for e, fraction in itertools.product(a.e, a.dt_fractions):
         p = dem.Params(e=e, kn=a.kn, dt_fraction=fraction)
         got = []
-        for (d1, d2), v, phase in itertools.product(sizes, a.speeds, (0.0, 0.37, 0.71)):
-            gap = (0.02 + phase * p.dt) * v  # start the contact at different phases of a step
-            got.append(collide(dem.binary_collision(d1, d2, normal_speed=v, gap=gap, params=p)))
+        got = [dem.binary_restitution(p, d1, d2, normal_speed=v, phase=phase)
+               for (d1, d2), v, phase in itertools.product(sizes, a.speeds, STEP_PHASES)]
         got = np.array(got)
         tol = max(0.01 * e, 0.002)
         print(f"{e:6.2f} {p.dt / p.t_c:8.4f} {p.gamma_n * p.dt:10.4f} {got.min():9.5f} {got.max():9.5f} "

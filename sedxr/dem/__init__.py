@@ -10,9 +10,18 @@ from .lawwall import guo_julien_f, guo_julien_z0, terminal_velocity
 from .params import FORCE_WEIGHTINGS, TANGENTIAL_LAWS, Params
 from .protocol import cessation, kick_surface
 from .runner import run
-from .scene import Scene, SimulationError, binary_collision, fluid_column, log_layer, sediment_bed, settling_grain
+from .scene import (
+    Scene,
+    SimulationError,
+    binary_collision,
+    binary_restitution,
+    fluid_column,
+    log_layer,
+    sediment_bed,
+    settling_grain,
+)
 
-__all__ = ["Scene", "Params", "SimulationError", "binary_collision", "settling_grain",
+__all__ = ["Scene", "Params", "SimulationError", "binary_collision", "binary_restitution", "settling_grain",
            "fluid_column", "log_layer", "sediment_bed", "run", "cessation", "kick_surface",
            "guo_julien_f", "guo_julien_z0", "terminal_velocity",
            "TANGENTIAL_LAWS", "FORCE_WEIGHTINGS"]

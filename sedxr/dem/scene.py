@@ -21,8 +21,9 @@ from .kernels import stepper as K
 from .kernels.fluid import march_mixing_length, steady_profile, volume_fraction
 from .params import Params, _bad
 
-__all__ = ["Scene", "binary_collision", "settling_grain", "fluid_column", "log_layer", "sediment_bed",
-           "SimulationError", "check_drag_stability", "stable_fluid_interval"]
+__all__ = ["Scene", "binary_collision", "binary_restitution", "settling_grain", "fluid_column", "log_layer",
+           "sediment_bed", "SimulationError", "check_drag_stability", "check_step_restitution",
+           "stable_fluid_interval"]
 
 _PARTICLE_ARRAYS = ("x", "z", "vx", "vz", "omega", "d")
 
@@ -319,6 +320,8 @@ class Scene:
         if self.drag and self.n:
             check_drag_stability(self.params, self.s, self.Ga, self.Theta, float(self.d.min()),
                                   self.ca, self.fluid)
+        if self.contacts and self.n > 1:
+            check_step_restitution(self.params)
 
     # ---- fluid ----------------------------------------------------------------------------
     def reset_fluid(self, relax=True, tol=1e-9, max_iter=20000):
@@ -587,6 +590,67 @@ def check_drag_stability(p, s, Ga, Theta, dmin, ca, fluid):
         raise _bad("fluid_interval", p.fluid_interval,
                    f"[1, {int(1.0 / (rate_f * p.dt))}] for s={s}, Ga={Ga}: the fluid update with "
                    "explicit drag is unstable for longer intervals")
+
+
+RESTITUTION_TOLERANCE = (0.01, 0.002)  # |e_step - e| <= max(1 % of e, 0.002) (issue 10)
+STEP_PHASES = (0.0, 0.2, 0.4, 0.6, 0.8)  # where in its step a contact begins
+_STEP_RESTITUTION: dict[tuple, float] = {}  # worst e of a step, per (e, kn, dt_fraction, damping_step)
+
+
+def binary_restitution(params=None, d1=1.0, d2=1.0, *, normal_speed=1.0, phase=0.0, max_steps=100000) -> float:
+    """Normal restitution of a head-on collision of two free grains through the engine's own step.
+
+    The grains (:func:`binary_collision`) touch ``phase`` of a step after a gap of 0.02 d
+    (the discrete error depends on where in its step a contact begins); the result is the
+    ratio of the normal relative speeds after and before the contact.  With the linear
+    spring-dashpot per unit effective mass it does not depend on the speed or the sizes,
+    up to round-off.
+    """
+    p = params if params is not None else Params()
+    # built at the default step, then given p: a Scene refuses a coarse step that misses e,
+    # and this is what measures it (check_step_restitution)
+    sc = binary_collision(d1, d2, normal_speed, gap=(0.02 + phase * p.dt) * normal_speed,
+                          params=Params(e=p.e, kn=p.kn))
+    sc.params = p
+    sc._refresh_constants()
+    rs = 0.5 * (d1 + d2)
+    v0 = sc.vx[0] - sc.vx[1]
+    touched = False
+    for _ in range(max_steps):
+        sc.step(1)
+        if rs - math.hypot(sc.x[1] - sc.x[0], sc.z[1] - sc.z[0]) > 0.0:
+            touched = True
+        elif touched:
+            return float(-(sc.vx[0] - sc.vx[1]) / v0)
+    raise RuntimeError(f"the grains did not separate within {max_steps} steps")
+
+
+def check_step_restitution(params):
+    """Refuse a time step coarser than the default at which binary collisions miss e.
+
+    At the default step (``Params(e=, kn=).dt``) e comes out within max(1 % of e, 0.002)
+    for every e in [0.01, 1] (tests/dem/test_contacts.py).  A coarser step (a larger
+    ``dt_fraction`` or ``damping_step``) is measured once per process: head-on collisions
+    of equal and of 0.8/1.2 d grains, the contact beginning at five phases of a step
+    (:func:`binary_restitution`); the worst must stay within that tolerance (at t_c/15:
+    e = 0.9 is 0.5 % off, e = 0.5 2 %, refused).
+    """
+    default = Params(e=params.e, kn=params.kn)
+    if params.dt <= default.dt * (1.0 + 1e-12):
+        return
+    key = (params.e, params.kn, params.dt_fraction, params.damping_step)
+    if key not in _STEP_RESTITUTION:
+        got = [binary_restitution(params, d1, d2, phase=phase)
+               for d1, d2 in ((1.0, 1.0), (0.8, 1.2)) for phase in STEP_PHASES]
+        _STEP_RESTITUTION[key] = max(got, key=lambda g: abs(g - params.e))
+    worst = _STEP_RESTITUTION[key]
+    rel, floor = RESTITUTION_TOLERANCE
+    tol = max(rel * params.e, floor)
+    if abs(worst - params.e) > tol:
+        raise _bad("dt_fraction", params.dt_fraction,
+                   f"(0, {default.dt_fraction:g}] for e={params.e:g} (the default step), or any step at which "
+                   f"e comes out right: at dt = {params.dt:.4g} = t_c/{params.t_c / params.dt:.3g} two grains "
+                   f"rebound with e = {worst:.4g}, off by more than max(1 % of e, 0.002) = {tol:.3g}")
 
 
 def stable_fluid_interval(p, s, Ga, Theta, at_most=10):

@@ -59,7 +59,8 @@ def test_head_on_restitution_and_contact_time(d1, d2, speed):
 # Issue 10: at the default settings e must come out right for every e in [0.01, 1], every
 # size pair in [0.8, 1.2] and approach speeds 0.1-10 (within 1 %, or 0.002 where 1 % of e is
 # smaller).  Before the first-touch impulse and the damping bound of the step, e = 0.01 gave
-# 1.05 and e = 0.5 gave 0.493; measured now: at most 0.6 of the tolerance (e = 0.1).
+# 1.05 and e = 0.5 gave 0.493; measured now: at most 0.8 of the tolerance (e = 0.03, five
+# contact phases, benchmarks/restitution_table.py).
 @pytest.mark.parametrize("e", [1.0, 0.9, 0.7, 0.5, 0.3, 0.1, 0.03, 0.01])
 @pytest.mark.parametrize("d1,d2", [(0.8, 1.2), (1.2, 1.2)])
 def test_restitution_exact_at_defaults(e, d1, d2):
@@ -71,6 +72,25 @@ def test_restitution_exact_at_defaults(e, d1, d2):
         # the overlap ends at t* + delta(t*)/(e v): below e = 0.1 its tail is ill-conditioned
         # (the grains part at e v), so the bound on the overlap time is 3 % there (2 % measured)
         assert abs(tc - p.t_c) < (0.01 if e >= 0.1 else 0.03) * p.t_c, (speed, tc)
+
+
+def test_coarse_step_is_measured_and_refused_where_e_comes_out_wrong():
+    """A step coarser than the default is measured (binary collisions through the engine's own
+    step) and refused where e is off by more than max(1 %, 0.002): e = 0.5 at t_c/15 rebounds at
+    0.490 (2 %), e = 0.1 at t_c/25 at 0.095; e = 0.9 at t_c/15 (0.6 % off) is accepted, and so
+    is a coarse dt_fraction that the damping bound overrides (e = 0.01)."""
+    coarse = dict(kn=30000.0, dt_fraction=1.0 / 15.0)
+    with pytest.raises(ValueError, match=r"parameter dt_fraction=0.0666.*e=0.5 .*rebound with e = 0.49"):
+        dem.binary_collision(params=dem.Params(e=0.5, **coarse))
+    with pytest.raises(ValueError, match=r"parameter dt_fraction=0.04 .*e=0.1 "):
+        dem.sediment_bed(2.65, 20.0, 0.1, length=20, layers=3, params=dem.Params(e=0.1, dt_fraction=0.04))
+    ok = dem.Params(e=0.9, **coarse)
+    dem.binary_collision(params=ok)
+    dem.binary_collision(params=dem.Params(e=0.01, **coarse))
+    # the measurement agrees with this file's own collision (an independent stepping loop)
+    dv0, n0, dv1, n1, _ = _collide(dem.binary_collision(0.8, 1.2, 1.0, gap=(0.02 + 0.4 * ok.dt), params=ok))
+    assert dem.binary_restitution(ok, 0.8, 1.2, phase=0.4) == pytest.approx(-np.dot(dv1, n1) / np.dot(dv0, n0),
+                                                                             rel=1e-12)
 
 
 def test_step_bounded_by_damping():
