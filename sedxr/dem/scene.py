@@ -75,6 +75,10 @@ class Scene:
         Largest overlap of two grains, or of a grain and the wall, accepted, as a fraction
         of the smaller diameter, in ``[0, 1)`` (default ``INITIAL_OVERLAP_MAX`` = 0.1).  An
         overlap is released as kinetic energy at the first step; raise it only on purpose.
+    check_step : bool
+        Measure a step coarser than the default one for ``params.e`` and refuse it where binary
+        collisions miss e (:func:`check_step_restitution`; default True).  False only for a
+        scene whose rebounds do not matter, such as the settling of :func:`sediment_bed`.
 
     Notes
     -----
@@ -87,7 +91,8 @@ class Scene:
     def __init__(self, x, z, d, vx=None, vz=None, omega=None, glued=None, *, length,
                  s=math.inf, Ga=math.nan, Theta=0.0, contacts=True, gravity=True, drag=False,
                  added_mass=None, fluid=False, wall=True, params=None, column_height=None,
-                 sample_height=None, name="custom", max_initial_overlap=INITIAL_OVERLAP_MAX):
+                 sample_height=None, name="custom", max_initial_overlap=INITIAL_OVERLAP_MAX,
+                 check_step=True):
         self.params = params if params is not None else Params()
         if not isinstance(self.params, Params):
             raise TypeError("params must be a sedxr.dem.Params")
@@ -152,6 +157,8 @@ class Scene:
         self._build_grid()
         self._allocate()
         self._check_stability()
+        if check_step and self.contacts and n > 1:
+            check_step_restitution(self.params)
         if self.fluid:
             self._check_mixing_closure()
             self.reset_fluid()
@@ -320,8 +327,6 @@ class Scene:
         if self.drag and self.n:
             check_drag_stability(self.params, self.s, self.Ga, self.Theta, float(self.d.min()),
                                   self.ca, self.fluid)
-        if self.contacts and self.n > 1:
-            check_step_restitution(self.params)
 
     # ---- fluid ----------------------------------------------------------------------------
     def reset_fluid(self, relax=True, tol=1e-9, max_iter=20000):
@@ -1000,7 +1005,8 @@ def sediment_bed(s, Ga, Theta, length=100.0, layers=10, seed=0, *, params=None, 
     # tests/dem/test_fluid.py's hindered-mixing check.)
     settle = Scene(x, z, d, glued=glued, length=length, contacts=True, gravity=True, max_initial_overlap=0.5,
                    drag=False, added_mass=False, fluid=False, wall=True,
-                   params=params.replace(e=0.1), sample_height=z.max() + 2.0, column_height=z.max() + 2.0)
+                   params=params.replace(e=0.1), sample_height=z.max() + 2.0, column_height=z.max() + 2.0,
+                   check_step=False)  # a strongly damped settling: its rebounds do not matter
     # settle: chunks of one time unit until the mean speed is below 1e-3 sqrt(g~ d)
     chunk = max(int(round(1.0 / settle.params.dt)), 1)
     t = 0.0

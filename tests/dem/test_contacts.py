@@ -78,7 +78,8 @@ def test_coarse_step_is_measured_and_refused_where_e_comes_out_wrong():
     """A step coarser than the default is measured (binary collisions through the engine's own
     step) and refused where e is off by more than max(1 %, 0.002): e = 0.5 at t_c/15 rebounds at
     0.490 (2 %), e = 0.1 at t_c/25 at 0.095; e = 0.9 at t_c/15 (0.6 % off) is accepted, and so
-    is a coarse dt_fraction that the damping bound overrides (e = 0.01)."""
+    is a coarse dt_fraction that the damping bound overrides (e = 0.01), and the strongly damped
+    settling of a sediment_bed at any step."""
     coarse = dict(kn=30000.0, dt_fraction=1.0 / 15.0)
     with pytest.raises(ValueError, match=r"parameter dt_fraction=0.0666.*e=0.5 .*rebound with e = 0.49"):
         dem.binary_collision(params=dem.Params(e=0.5, **coarse))
@@ -86,6 +87,7 @@ def test_coarse_step_is_measured_and_refused_where_e_comes_out_wrong():
         dem.sediment_bed(2.65, 20.0, 0.1, length=20, layers=3, params=dem.Params(e=0.1, dt_fraction=0.04))
     ok = dem.Params(e=0.9, **coarse)
     dem.binary_collision(params=ok)
+    dem.sediment_bed(2000.0, 10.0, 0.02, length=20, layers=3, params=ok)  # its damped settling (e = 0.1) is exempt
     dem.binary_collision(params=dem.Params(e=0.01, **coarse))
     # the measurement agrees with this file's own collision (an independent stepping loop)
     dv0, n0, dv1, n1, _ = _collide(dem.binary_collision(0.8, 1.2, 1.0, gap=(0.02 + 0.4 * ok.dt), params=ok))
