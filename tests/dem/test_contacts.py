@@ -80,7 +80,7 @@ def test_coarse_step_is_measured_and_refused_where_e_comes_out_wrong():
     0.490 (2 %), e = 0.1 at t_c/25 at 0.095; e = 0.9 at t_c/15 (0.6 % off) is accepted, and so
     is a coarse dt_fraction that the damping bound overrides (e = 0.01), and the strongly damped
     settling of a sediment_bed at any step."""
-    coarse = dict(kn=30000.0, dt_fraction=1.0 / 15.0)
+    coarse = dict(kn=30000.0, dt_fraction=1.0 / 15.0, drag_coupling="implicit", fluid_interval=10)
     with pytest.raises(ValueError, match=r"parameter dt_fraction=0.0666.*e=0.5 .*rebound with e = 0.49"):
         dem.binary_collision(params=dem.Params(e=0.5, **coarse))
     with pytest.raises(ValueError, match=r"parameter dt_fraction=0.04 .*e=0.1 "):
