@@ -34,6 +34,21 @@ def min_image(dx, L):
     return dx
 
 
+@njit(inline="always")
+def _list_if_close(i, j, x, z, d, h, L, out_pi, out_pj, m):
+    """Append pair (i, j) as (min, max) when its gap is below ``h_i + h_j``: the new count, -1 when full."""
+    dx = min_image(x[j] - x[i], L)
+    dzz = z[j] - z[i]
+    rc = 0.5 * (d[i] + d[j]) + h[i] + h[j]
+    if dx * dx + dzz * dzz >= rc * rc:
+        return m
+    if m >= out_pi.shape[0]:
+        return -1
+    out_pi[m] = min(i, j)
+    out_pj[m] = max(i, j)
+    return m + 1
+
+
 # grains whose skin share exceeds this many times the smallest are searched one by one
 # (see build_pairs): the cells stay sized for the many slow grains
 WIDE = 2.0
@@ -81,7 +96,6 @@ def build_pairs(x, z, d, h, mobile, L, out_pi, out_pj):
     n = x.shape[0]
     if n < 2:
         return 0
-    cap = out_pi.shape[0]
     dmax = 0.0
     hmin = h[0]
     zmin = z[0]
@@ -155,15 +169,9 @@ def build_pairs(x, z, d, h, mobile, L, out_pi, out_pj):
                     j = order[e]
                     if wide[j] or (mobile[i] == 0 and mobile[j] == 0):
                         continue
-                    dx = min_image(x[j] - x[i], L)
-                    dzz = z[j] - z[i]
-                    rc = 0.5 * (d[i] + d[j]) + h[i] + h[j]
-                    if dx * dx + dzz * dzz < rc * rc:
-                        if m >= cap:
-                            return -1
-                        out_pi[m] = min(i, j)
-                        out_pj[m] = max(i, j)
-                        m += 1
+                    m = _list_if_close(i, j, x, z, d, h, L, out_pi, out_pj, m)
+                    if m < 0:
+                        return -1
     seg = np.empty(4, dtype=np.int64)  # key ranges of one row of a wide grain's search
     for i in range(n):
         if not wide[i]:
@@ -196,15 +204,9 @@ def build_pairs(x, z, d, h, mobile, L, out_pi, out_pj):
                             continue
                         if wide[j] and (h[j] > h[i] or (h[j] == h[i] and j < i)):
                             continue  # listed from j's search
-                        dx = min_image(x[j] - x[i], L)
-                        dzz = z[j] - z[i]
-                        rc = 0.5 * (d[i] + d[j]) + h[i] + h[j]
-                        if dx * dx + dzz * dzz < rc * rc:
-                            if m >= cap:
-                                return -1
-                            out_pi[m] = min(i, j)
-                            out_pj[m] = max(i, j)
-                            m += 1
+                        m = _list_if_close(i, j, x, z, d, h, L, out_pi, out_pj, m)
+                        if m < 0:
+                            return -1
                     c += 1
     # order by key: counting sort on i, then insertion sort of each i's partners
     ti = out_pi[:m].copy()
