@@ -97,11 +97,15 @@ def kick_surface(scene: Scene, speed: float, depth: float = 1.5) -> None:
     scene.vz[m] = 0.3 * speed
 
 
+CPU_TIME_ATTRS = {"units": "s", "long_name": "CPU time of the stage's thread: one core's work, not slowed "
+                                             "by other processes sharing the machine"}
+
+
 def run_stage(scene, theta, stage_duration, sample_every, hist_band, relax_fluid):
     """Run one stage at ``theta``: its steady average and its decay time series."""
     from ..analysis import steady_drift, time_average
 
-    t_wall = time.perf_counter()
+    t_wall, t_cpu = time.perf_counter(), time.thread_time()
     old = scene.Theta
     scene.set_theta(float(theta))
     if relax_fluid == SCALE:
@@ -126,6 +130,7 @@ def run_stage(scene, theta, stage_duration, sample_every, hist_band, relax_fluid
         avg[f"{name}_t"] = decay[name]
     avg["stage_wall_time"] = xr.DataArray(time.perf_counter() - t_wall, attrs={
         "units": "s", "long_name": "wall time of the stage (fluid relaxation, run and averaging)"})
+    avg["stage_cpu_time"] = xr.DataArray(time.thread_time() - t_cpu, attrs=CPU_TIME_ATTRS)
     return avg.expand_dims(Theta=[float(theta)])
 
 
@@ -205,8 +210,10 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
     xr.Dataset
         Dimension ``Theta`` (decreasing) with the steady averages of every stage
         (:func:`sedxr.analysis.time_average`: profiles on ``z``, ``Q``, ``M``, ``M_sem``, ...),
-        ``stage_wall_time`` [s] of every stage, and the decay time series ``Q_t``, ``M_t``, ``kinetic_energy_t`` on
-        (``Theta``, ``stage_time``).  ``threshold_from_load(result)`` gives Θ_t^r.
+        ``stage_wall_time`` and ``stage_cpu_time`` [s] of every stage (the CPU time of the
+        thread that ran it: one core's work even on a shared machine), and the decay time
+        series ``Q_t``, ``M_t``, ``kinetic_energy_t`` on (``Theta``, ``stage_time``).
+        ``threshold_from_load(result)`` gives Θ_t^r.
 
     Notes
     -----
@@ -231,6 +238,8 @@ def cessation(scene: Scene, thetas, *, stage_duration: float, sample_every: floa
             raise ValueError(f"checkpoint {folder} holds stages {done.Theta.values.tolist()} that are not a "
                              f"prefix of thetas = {thetas.tolist()}")
         stages = [done.isel(Theta=[i]) for i in range(done.sizes["Theta"])]
+        if "stage_cpu_time" not in done:  # checkpoints before 2026-12-21 timed the wall clock only
+            stages = [st.assign(stage_cpu_time=("Theta", [np.nan], CPU_TIME_ATTRS)) for st in stages]
         spinup_wall = float(done.attrs.get("spinup_wall_time", np.nan))
         spinup_q = float(done.attrs.get("spinup_Q", np.nan))  # checkpoints before 2026-12-18: none
         scene = Scene.load(folder / "scene.npz")

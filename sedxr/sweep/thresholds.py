@@ -265,7 +265,8 @@ def series_summary(ds: xr.Dataset, fit: xr.Dataset, *, m_min: float, q_min: floa
     xarray.Dataset
         On ``Theta`` (and ``stage_time``, ``vx_bin``), with scalar ``theta_rt``,
         ``theta_rt_std``, ``theta_rt_std_scaled``, ``chi2``, ``dof``, ``dM_dTheta``,
-        ``intercept``, ``m_min``, ``q_min``, ``theta_rt_model``, ``wall_time``, ``wall_time_setup``.
+        ``intercept``, ``m_min``, ``q_min``, ``theta_rt_model``, ``wall_time``, ``wall_time_setup``,
+        and ``stage_cpu_time``, ``stages_cpu_time`` where the stages recorded it.
         The layer quantities are left out, with a warning, where they cannot be computed.
 
     Examples
@@ -295,6 +296,9 @@ def series_summary(ds: xr.Dataset, fit: xr.Dataset, *, m_min: float, q_min: floa
     out["used"] = ("Theta", fit.used.sortby("Theta").reindex(Theta=ds.Theta.values).values.astype("int8"),
                    {"units": "1", "long_name": "stage used in the fit (1) or excluded (0)"})
     out["stage_wall_time"] = ("Theta", stage_wall, {"units": "s", "long_name": "wall time of the stage (one core)"})
+    if "stage_cpu_time" in ds:  # series run before 2026-12-21 recorded the wall time only
+        out["stage_cpu_time"] = ("Theta", ds.stage_cpu_time.values.astype(float),
+                                 {"units": "s", "long_name": "CPU time of the stage (one core; NaN: not recorded)"})
     if "vx_count" in ds:  # the near-bed v_x histogram of each stage (Figure 9)
         out = out.assign_coords(vx_bin=("vx_bin", ds.vx_bin.values, dict(ds.vx_bin.attrs)))
         out["vx_count"] = (("Theta", "vx_bin"), ds.vx_count.values, dict(ds.vx_count.attrs))
@@ -323,8 +327,11 @@ def series_summary(ds: xr.Dataset, fit: xr.Dataset, *, m_min: float, q_min: floa
         "wall_time": (setup + float(np.nansum(stage_wall)), "wall time of the series (one core)"),
         "wall_time_setup": (setup, "wall time of bed building and spin-up"),
     }
+    if "stage_cpu_time" in out:
+        scal["stages_cpu_time"] = (float(out.stage_cpu_time.sum(skipna=False)),
+                                   "CPU time of the stages (one core; NaN unless every stage recorded it)")
     for k, (val, ln) in scal.items():
-        out[k] = ((), val, {"units": "s" if k.startswith("wall") else "1", "long_name": ln})
+        out[k] = ((), val, {"units": "s" if k.endswith("_time") or k.startswith("wall") else "1", "long_name": ln})
     return out
 
 

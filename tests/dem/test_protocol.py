@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import xarray as xr
 
 from sedxr import analysis as A
 from sedxr import dem
@@ -56,6 +57,28 @@ def test_resume_from_checkpoint_equals_uninterrupted(series, tmp_path):
     assert_cf_compliant(tmp_path / "stages.nc")
     with pytest.raises(ValueError, match="not a prefix"):
         dem.cessation(small_bed(), [0.25, 0.1], progress=False, checkpoint=tmp_path, **KW)
+
+
+def test_stages_record_their_cpu_time(series, tmp_path):
+    """Each stage records the CPU time of the thread that ran it (one core's work, at most its
+    wall time); a checkpoint written before it was recorded resumes with NaN for its stages."""
+    cpu, wall = series.stage_cpu_time.values, series.stage_wall_time.values
+    assert np.all(cpu > 0) and np.all(cpu <= wall + 1e-3) and series.stage_cpu_time.attrs["units"] == "s"
+    dem.cessation(small_bed(), THETAS[:2], spinup=SPINUP, progress=False, checkpoint=tmp_path, **KW)
+    with xr.open_dataset(tmp_path / "stages.nc") as done:
+        old = done.load().drop_vars("stage_cpu_time")
+    old.to_netcdf(tmp_path / "stages.nc")
+    resumed = dem.cessation(small_bed(), THETAS, spinup=SPINUP, progress=False, checkpoint=tmp_path, **KW)
+    assert np.isnan(resumed.stage_cpu_time.values[:2]).all() and resumed.stage_cpu_time.values[2] > 0
+    np.testing.assert_array_equal(resumed.M.values, series.M.values)
+    # the series summary carries them, and their sum only where every stage recorded it
+    from sedxr.sweep.thresholds import series_summary
+
+    kw = dict(m_min=0.0, q_min=0.0, setup=0.0, theta_rt_model=0.07)
+    whole = series_summary(series, threshold_from_load(series), **kw)
+    assert float(whole.stages_cpu_time) == pytest.approx(cpu.sum()) and whole.stages_cpu_time.attrs["units"] == "s"
+    assert np.isnan(float(series_summary(resumed, threshold_from_load(resumed), **kw).stages_cpu_time))
+    assert "stage_cpu_time" not in series_summary(series.drop_vars("stage_cpu_time"), threshold_from_load(series), **kw)
 
 
 def test_resume_after_the_spinup_equals_uninterrupted(series, tmp_path, monkeypatch):
