@@ -611,6 +611,8 @@ def binary_restitution(params=None, d1=1.0, d2=1.0, *, normal_speed=1.0, phase=0
     spring-dashpot per unit effective mass it does not depend on the speed or the sizes,
     up to round-off.
     """
+    if not (isinstance(phase, (int, float)) and 0.0 <= phase < 1.0):
+        raise _bad("phase", phase, "[0, 1) (the fraction of a step at which the contact begins)")
     p = params if params is not None else Params()
     # built at the default step, then given p: a Scene refuses a coarse step that misses e,
     # and this is what measures it (check_step_restitution)

@@ -93,6 +93,8 @@ def test_coarse_step_is_measured_and_refused_where_e_comes_out_wrong():
     dv0, n0, dv1, n1, _ = _collide(dem.binary_collision(0.8, 1.2, 1.0, gap=(0.02 + 0.4 * ok.dt), params=ok))
     assert dem.binary_restitution(ok, 0.8, 1.2, phase=0.4) == pytest.approx(-np.dot(dv1, n1) / np.dot(dv0, n0),
                                                                              rel=1e-12)
+    with pytest.raises(ValueError, match=r"parameter phase=1.0 is invalid: valid range is \[0, 1\)"):
+        dem.binary_restitution(ok, phase=1.0)
 
 
 def test_step_bounded_by_damping():
