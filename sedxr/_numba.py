@@ -1,6 +1,9 @@
 """Numba policy in one place: every kernel module takes its decorators from here.
 
-``cache=True`` keeps compiled kernels between sessions; ``fastmath`` stays off
+``cache=True`` keeps compiled kernels between sessions (numba checks only the file of the
+cached kernel itself, not those of the kernels it calls: after editing one kernel module,
+delete the caches, ``find sedxr -name "*.nb[ic]" -delete``, before timing or testing the
+change locally; a fresh checkout has none); ``fastmath`` stays off
 because the analytical solver is checked to 1e-10 against a high-precision
 reference and the DEM is checked for bitwise restart.  ``parallel`` kernels use
 at most ``SEDXR_NUM_THREADS`` threads (default: all cores); inside dask worker
