@@ -589,6 +589,11 @@ def test_cessation_task_starts_from_a_saved_scene(client, tmp_path):
     np.testing.assert_array_equal(ds.M.sel(s=2.65, Ga=20.0, Theta=direct.Theta.values).values, direct.M.values)
     assert ds.stage_wall_time.dims == ("s", "Ga", "Theta") and bool((ds.stage_wall_time > 0).all())
     assert ds.stage_wall_time.attrs["units"] == "s"
+    # the stages' CPU time reaches the threshold tables (one core's work, at most the wall time)
+    table = sweep.cessation_thresholds(tmp_path / "a")
+    cpu = float(table.stages_cpu_time[0])
+    assert 0.0 < cpu <= float(ds.stage_wall_time.sum()) + 1e-3 and table.stages_cpu_time.attrs["units"] == "s"
+    assert float(sweep.threshold_conditions(table).stages_cpu_time[0]) == cpu
     # a scene at another (s, Ga) than the point is refused, naming both
     with pytest.raises(ValueError, match=r"holds a scene at Ga = 20.0, the grid point has Ga = 10.0"):
         tasks.dem_cessation_task({"s": 2.65, "Ga": 10.0}, {"cessation": {**ces, "start": str(

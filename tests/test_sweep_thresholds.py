@@ -35,6 +35,7 @@ def test_each_series_is_its_runs_fit_beside_the_model():
         assert float(row.ratio) == pytest.approx(float(fit.theta_rt) / model, rel=1e-12)
         entry = next(e for e in done if e["file"] == row.file.item())
         assert float(row.wall_time) == pytest.approx(entry["wall_time"], rel=1e-12)  # ran in one go
+        assert np.isnan(float(row.stages_cpu_time))  # run before stages recorded their CPU time
         assert int(row.seed) == entry["spec"]["point"]["seed"]
         # grain volumes at the lowest fitted stage: its load (ceased stages have M = 0) over the slab
         lowest = float(fit.used.where(fit.used, drop=True).Theta.min())

@@ -50,7 +50,8 @@ THRESHOLD_COLUMNS = [("s", "s", "{:g}"), ("Ga", "Ga", "{:g}"), ("length", "L", "
                      ("theta_rt", "mean", "{:.4f}"), ("spread", "spread", "{:.1%}"),
                      ("fit_error", "fit err", "{:.1%}"),
                      ("theta_rt_model", "model", "{:.4f}"), ("ratio", "ratio", "{:.2f}"),
-                     ("grains", "grains", "{:.0f}"), ("wall_time", "wall [s]", "{:.0f}")]
+                     ("grains", "grains", "{:.0f}"), ("wall_time", "wall [s]", "{:.0f}"),
+                     ("stages_cpu_time", "stages cpu [s]", "{:.0f}")]
 
 
 def _archive(args) -> None:

@@ -105,7 +105,9 @@ def cessation_thresholds(*archives, m_err: str = "M_sem", drag: str = "sphere") 
         be fitted), ``n_used``, ``n_stages``, ``grains`` (grain volumes in transport at the
         lowest fitted stage, :func:`grains_in_transport`), ``wall_time`` [s: the stages' and the setup's,
         :func:`setup_wall_time`, over every session a resumed series ran in],
-        ``theta_rt_model`` and ``ratio`` (simulated / model).
+        ``stages_cpu_time`` [s: the stages' CPU time, one core's work; NaN unless every stage
+        recorded it, as series from before 2026-12-21 did not], ``theta_rt_model`` and ``ratio``
+        (simulated / model).
 
     Raises
     ------
@@ -126,25 +128,27 @@ def cessation_thresholds(*archives, m_err: str = "M_sem", drag: str = "sphere") 
         for _, entry, ds, fit in _finished_series(archive, m_err):
             point = entry["spec"]["point"]
             wall = setup_wall_time(entry, ds) + float(np.nansum(ds.stage_wall_time.values))
+            cpu = float(ds.stage_cpu_time.sum(skipna=False)) if "stage_cpu_time" in ds else np.nan
             rows.append({"archive": archive.name, "file": entry["file"], "options": spec_key(entry["spec"]["options"]),
                          **{k: point.get(k, np.nan) for k in CONDITION_KEYS}, "seed": int(point.get("seed", 0)),
                          "theta_rt": float(fit.theta_rt), "theta_rt_std": float(fit.theta_rt_std),
                          "n_used": int(fit.n_used), "n_stages": ds.sizes["Theta"],
                          "grains": grains_in_transport(ds, fit, point.get("length", ds.attrs.get("length", np.nan))),
-                         "wall_time": wall})
+                         "wall_time": wall, "stages_cpu_time": cpu})
     if not rows:
         raise ArchiveError(f"no finished dem.cessation run in {', '.join(map(str, archives))}")
     rows.sort(key=lambda r: (r["archive"], r["s"], r["Ga"], r["length"], r["seed"]))
     model = [float(rebound_threshold(r["s"], r["Ga"], drag=drag).theta_rt) for r in rows]
     col = lambda k: ("series", [r[k] for r in rows])  # noqa: E731
     out = xr.Dataset(
-        {k: col(k) for k in ("theta_rt", "theta_rt_std", "n_used", "n_stages", "grains", "wall_time")},
+        {k: col(k) for k in ("theta_rt", "theta_rt_std", "n_used", "n_stages", "grains", "wall_time",
+                             "stages_cpu_time")},
         coords={k: col(k) for k in ("archive", "file", "options", *CONDITION_KEYS, "seed")},
     )
     out["theta_rt_model"] = ("series", model)
     out["ratio"] = out.theta_rt / out.theta_rt_model
     units = {"theta_rt": "1", "theta_rt_std": "1", "theta_rt_model": "1", "ratio": "1", "wall_time": "s",
-             "length": "d"}
+             "stages_cpu_time": "s", "length": "d"}
     for k, u in units.items():
         out[k].attrs["units"] = u
     out.theta_rt.attrs["long_name"] = "simulated rebound threshold, load extrapolated to M = 0"
@@ -177,8 +181,9 @@ def threshold_conditions(series: xr.Dataset) -> xr.Dataset:
         seeds differ by more than their fits can tell and one series' interval does not
         cover the condition's threshold), ``theta_rt_model``, ``ratio``, ``grains`` (the
         fewest grain volumes in transport at a seed's lowest fitted stage; NaN where the table
-        has none), ``wall_time`` (summed over the seeds) and ``seeds`` (the thresholds of the
-        seeds, in seed order, as text).
+        has none), ``wall_time`` and ``stages_cpu_time`` (summed over the seeds; the latter NaN
+        unless every seed recorded it) and ``seeds`` (the thresholds of the seeds, in seed
+        order, as text).
 
     Examples
     --------
@@ -212,10 +217,13 @@ def threshold_conditions(series: xr.Dataset) -> xr.Dataset:
                      "fit_error": float(np.sqrt(np.mean(rel ** 2))) if rel.size else np.nan,
                      "theta_rt_model": float(sub.theta_rt_model.values[0]),
                      "grains": float(sub.grains.min()) if "grains" in sub.variables else np.nan,
-                     "wall_time": float(sub.wall_time.sum()), "seeds": " ".join(f"{v:.4f}" for v in th)})
+                     "wall_time": float(sub.wall_time.sum()),
+                     "stages_cpu_time": (float(sub.stages_cpu_time.sum(skipna=False))
+                                         if "stages_cpu_time" in sub.variables else np.nan),
+                     "seeds": " ".join(f"{v:.4f}" for v in th)})
     col = lambda k: ("condition", [r[k] for r in rows])  # noqa: E731
     out = xr.Dataset({k: col(k) for k in ("n_seeds", "theta_rt", "spread", "fit_error", "theta_rt_model", "grains",
-                                          "wall_time", "seeds")},
+                                          "wall_time", "stages_cpu_time", "seeds")},
                      coords={k: col(k) for k in keys})
     out["ratio"] = out.theta_rt / out.theta_rt_model
     out.spread.attrs = {"units": "1", "long_name": "seed spread: sample standard deviation / mean"}
