@@ -610,6 +610,32 @@ def binary_restitution(params=None, d1=1.0, d2=1.0, *, normal_speed=1.0, phase=0
     ratio of the normal relative speeds after and before the contact.  With the linear
     spring-dashpot per unit effective mass it does not depend on the speed or the sizes,
     up to round-off.
+
+    Parameters
+    ----------
+    params : Params, optional
+        The contact law and the step to measure (default ``Params()``); any step, also one
+        that a Scene would refuse (:func:`check_step_restitution` uses this to decide).
+    d1, d2 : float, [d]
+        Diameters of the two grains (default 1).
+    normal_speed : float, [sqrt(g~ d)]
+        Closing speed, > 0 (default 1).
+    phase : float, [1]
+        Where in its step the contact begins, in [0, 1) (default 0).
+    max_steps : int
+        Steps after which a collision that has not ended raises ``RuntimeError``.
+
+    Returns
+    -------
+    float
+        The measured restitution, to be compared with ``params.e``.
+
+    Examples
+    --------
+    >>> from sedxr import dem
+    >>> e = dem.binary_restitution(dem.Params(e=0.5))     # the default step: within 1 % of 0.5
+    >>> abs(e - 0.5) < 0.005
+    True
     """
     if not (isinstance(phase, (int, float)) and 0.0 <= phase < 1.0):
         raise _bad("phase", phase, "[0, 1) (the fraction of a step at which the contact begins)")
