@@ -56,6 +56,13 @@ def interp_u(zz, zc, u, nu_, dz):
     return u[k] + w * (u[k + 1] - u[k])
 
 
+@njit(inline="always")
+def _segment(s, r):
+    """``r^2 s - s^3/3``: the volume of a sphere of radius r below height s from its centre,
+    up to the factor pi and a constant (``|s| <= r``)."""
+    return r * r * s - s * s * s / 3.0
+
+
 @njit
 def slice_fraction(zp, r, a, b):
     """Fraction of the volume of a sphere (centre ``zp``, radius ``r``) between z = a and b.
@@ -67,7 +74,7 @@ def slice_fraction(zp, r, a, b):
     hi = min(b - zp, r)
     if hi <= lo:
         return 0.0
-    return 0.75 * ((r * r * hi - hi * hi * hi / 3.0) - (r * r * lo - lo * lo * lo / 3.0)) / (r * r * r)
+    return 0.75 * (_segment(hi, r) - _segment(lo, r)) / (r * r * r)
 
 
 @njit
@@ -98,11 +105,11 @@ def _slice_walk(z, d, w, w2, zf, nu_, dz, area, field, out, out2, to_grid):
         k = cell_of(zp - r, zf, nu_, dz)
         top = zp + r
         lo = max((zf[k] if k > 0 else -1e300) - zp, -r)
-        glo = r * r * lo - lo * lo * lo / 3.0
+        glo = _segment(lo, r)
         acc = 0.0
         while k < nc:
             hi = min((zf[k + 1] if k < nc - 1 else 1e300) - zp, r)
-            ghi = r * r * hi - hi * hi * hi / 3.0
+            ghi = _segment(hi, r)
             if hi > lo:
                 if to_grid:
                     out[k] += (w[i] * c) * (ghi - glo) * inv_vol[k]
@@ -116,7 +123,7 @@ def _slice_walk(z, d, w, w2, zf, nu_, dz, area, field, out, out2, to_grid):
                 lo, glo = hi, ghi
             else:  # a face still below the grain (rounding in cell_of)
                 lo = -r
-                glo = r * r * lo - lo * lo * lo / 3.0
+                glo = _segment(lo, r)
             k += 1
         if not to_grid:
             out[i] = w[i] * c * acc
