@@ -7,7 +7,15 @@ import pytest
 
 from sedxr import SedxrWarning, dem
 from sedxr.dem.kernels import stepper as K
-from sedxr.dem.kernels.fluid import deposit, deposit2, gather, march_mixing_length, slice_fraction, steady_profile
+from sedxr.dem.kernels.fluid import (
+    deposit,
+    deposit2,
+    gather,
+    march_mixing_length,
+    slice_fraction,
+    slice_fractions,
+    steady_profile,
+)
 
 from restart_check import assert_restart_is_bitwise
 from static_check import assert_stays_static
@@ -206,6 +214,26 @@ def test_deposit_and_gather_match_the_slice_fractions():
     got = np.empty(z.size)
     gather(z, d, field, zf, nu_, dz, w, got)
     np.testing.assert_allclose(got, w * (f @ field), rtol=1e-13, atol=1e-13 * np.abs(w * (f @ field)).max())
+
+
+def test_slice_fractions_are_the_dense_fractions():
+    """The stored fractions that a fluid update shares between its deposits and its gather
+    are slice_fraction's, cell by cell, also for grains centred on a face, grains whose
+    bottom lies on a face and grains of several cell widths; none is cut off."""
+    sc = dem.fluid_column(2.65, 20.0, 0.1, height=60.0)
+    zf, nu_, dz = sc.zf, sc.n_uniform, sc.params.dz
+    rng = np.random.default_rng(5)
+    d = np.concatenate([rng.uniform(0.8, 1.2, 30), [1.0, 1.0, 3.0, 0.3]])
+    z = np.concatenate([rng.uniform(0.2, 58.0, 30), [zf[40], zf[60] + 0.5, 10.0, zf[nu_]]])
+    lo = np.concatenate([[-1e300], zf[1:-1]])
+    hi = np.concatenate([zf[1:-1], [1e300]])
+    want = np.array([[slice_fraction(zi, 0.5 * di, a, b) for a, b in zip(lo, hi)] for zi, di in zip(z, d)])
+    k0, nk, frac = slice_fractions(z, d, zf, nu_, dz)
+    dense = np.zeros_like(want)
+    for i in range(z.size):
+        dense[i, k0[i]:k0[i] + nk[i]] = frac[i, :nk[i]]
+    np.testing.assert_allclose(dense, want, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(dense.sum(axis=1), 1.0, rtol=1e-13)
 
 
 def _moving_bed(**params):

@@ -364,12 +364,13 @@ def pair_forces(g, pr, npa, hp, L, prm_kn, prm_gn, prm_kt, prm_gt, mu, spring, e
             hx[k] = 0.0
         else:
             r = math.sqrt(r2)
-            nx_ = dx / r
-            nz_ = dzz / r
+            inv_r = 1.0 / r
+            nx_ = dx * inv_r
+            nz_ = dzz * inv_r
             delta = rs - r
-            ov = delta / (2.0 * min(ri, rj))
-            if ov > worst:
-                worst = ov
+            dmin = 2.0 * min(ri, rj)
+            if delta > worst * dmin:  # divide only for a new worst
+                worst = delta / dmin
                 worst_k = k
             meff = 1.0 / (minv_[i] + minv_[j])
             dvx = vx_[i] - vx_[j] + hp * (ax_[i] - ax_[j])

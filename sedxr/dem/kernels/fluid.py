@@ -16,7 +16,8 @@ import numpy as np
 from ..._numba import njit
 
 __all__ = [
-    "cell_of", "interp_u", "slice_fraction", "deposit", "deposit2", "gather", "volume_fraction",
+    "cell_of", "interp_u", "slice_fraction", "slice_fractions", "spread", "collect", "deposit", "deposit2",
+    "gather", "volume_fraction", "spread_volume",
     "march_mixing_length", "implicit_update", "steady_profile", "camenen_drag",
 ]
 
@@ -78,55 +79,87 @@ def slice_fraction(zp, r, a, b):
 
 
 @njit
-def _slice_walk(z, d, w, w2, zf, nu_, dz, area, field, out, out2, to_grid):
-    """Visit the cells each grain overlaps, with the grain's volume fraction ``f_ik`` in each.
+def slice_fractions(z, d, zf, nu_, dz):
+    """The volume fraction ``f_ik`` of every grain in each cell it overlaps, for the walks below.
 
-    ``to_grid``: ``out[k] += w_i f_ik / (area dz_k)``, and with a non-empty ``w2`` also
-    ``out2[k] += w2_i f_ik / (area dz_k)`` (two fields in one walk, :func:`deposit2`); else
-    ``out[i] = w_i sum_k f_ik field_k`` (:func:`gather`; ``out`` may be ``w``).
-    ``f_ik`` is :func:`slice_fraction`'s segment volume (to round-off); the walk evaluates
-    each face's part once (the face above a cell is the one below the next) and divides
-    only once per grain and per cell of the grid, not per overlap (divisions were most of
-    its cost).
+    Returns ``(k0, nk, frac)``: grain i overlaps cells ``k0[i] .. k0[i] + nk[i] - 1`` and
+    ``frac[i, j] = f_{i, k0[i] + j}``, :func:`slice_fraction`'s segment volume (to round-off;
+    the part of a grain below the wall counts in the first cell, above the grid in the last).
+    The segment volume is evaluated once per face, with the faces clipped to the grain, in
+    loops without branches (measured 3x faster than a walk that tests each face).  A fluid
+    update deposits the drag and its slopes and gathers the correction with the same
+    fractions (``fluid_step``), so they are computed once per update (measured, 7,079 grains,
+    dz = d/20: the three walks that recomputed them were 1.5 ms of a 2.3 ms update).
     """
+    n = z.shape[0]
     nc = zf.shape[0] - 1
-    two = w2.shape[0] > 0
-    inv_vol = np.empty(nc if to_grid else 0)
-    for k in range(inv_vol.shape[0]):
-        inv_vol[k] = 1.0 / (area * (zf[k + 1] - zf[k]))
-    for i in range(z.shape[0]):
-        if w[i] == 0.0 and not (two and w2[i] != 0.0):
-            if not to_grid:
-                out[i] = 0.0
-            continue
+    wmin = zf[nc] - zf[0]
+    for k in range(nc):
+        wmin = min(wmin, zf[k + 1] - zf[k])
+    dmax = 0.0
+    for i in range(n):
+        dmax = max(dmax, d[i])
+    # a grain meets at most dmax/wmin + 2 cells (+1 where cell_of rounds), and frac holds its
+    # faces first, one more than its cells
+    m = min(int(dmax / wmin) + 4, nc + 1)
+    k0 = np.empty(n, np.int64)
+    nk = np.zeros(n, np.int64)
+    frac = np.empty((n, m))
+    for i in range(n):
         zp = z[i]
         r = 0.5 * d[i]
-        c = 0.75 / (r * r * r)
         k = cell_of(zp - r, zf, nu_, dz)
-        top = zp + r
-        lo = max((zf[k] if k > 0 else -1e300) - zp, -r)
-        glo = _segment(lo, r)
+        cells = min(cell_of(zp + r, zf, nu_, dz) - k + 1, m - 1)
+        k0[i] = k
+        nk[i] = cells
+        row = frac[i]
+        for j in range(cells + 1):  # the segment volume below each face, the face clipped to the grain
+            s = min(max(zf[k + j] - zp, -r), r)
+            row[j] = r * r * s - s * s * s / 3.0
+        if k == 0:  # the part below the wall counts in the first cell
+            row[0] = -r * r * r * (2.0 / 3.0)
+        if k + cells == nc:  # and above the grid in the last
+            row[cells] = r * r * r * (2.0 / 3.0)
+        c = 0.75 / (r * r * r)
+        for j in range(cells):
+            row[j] = c * (row[j + 1] - row[j])
+    return k0, nk, frac
+
+
+@njit
+def spread(fr, w, w2, area, zf, out, out2):
+    """``out[k] += sum_i w_i f_ik / (area dz_k)`` with the fractions ``fr`` of
+    :func:`slice_fractions`; with a non-empty ``w2`` also ``out2[k] += sum_i w2_i f_ik / (area dz_k)``."""
+    k0, nk, frac = fr
+    two = w2.shape[0] > 0
+    nc = zf.shape[0] - 1
+    inv_vol = np.empty(nc)
+    for k in range(nc):
+        inv_vol[k] = 1.0 / (area * (zf[k + 1] - zf[k]))
+    for i in range(k0.shape[0]):
+        a = w[i]
+        b = w2[i] if two else 0.0
+        if a == 0.0 and b == 0.0:
+            continue
+        k = k0[i]
+        for j in range(nk[i]):
+            f = frac[i, j] * inv_vol[k + j]
+            out[k + j] += a * f
+            if two:
+                out2[k + j] += b * f
+
+
+@njit
+def collect(fr, field, w, out):
+    """``out_i = w_i sum_k f_ik field_k`` with the fractions ``fr`` of :func:`slice_fractions`
+    (the transpose of :func:`spread`; ``out`` may be ``w``)."""
+    k0, nk, frac = fr
+    for i in range(k0.shape[0]):
+        k = k0[i]
         acc = 0.0
-        while k < nc:
-            hi = min((zf[k + 1] if k < nc - 1 else 1e300) - zp, r)
-            ghi = _segment(hi, r)
-            if hi > lo:
-                if to_grid:
-                    out[k] += (w[i] * c) * (ghi - glo) * inv_vol[k]
-                    if two:
-                        out2[k] += (w2[i] * c) * (ghi - glo) * inv_vol[k]
-                else:
-                    acc += (ghi - glo) * field[k]
-            if zf[k + 1] >= top:
-                break
-            if hi > -r:
-                lo, glo = hi, ghi
-            else:  # a face still below the grain (rounding in cell_of)
-                lo = -r
-                glo = _segment(lo, r)
-            k += 1
-        if not to_grid:
-            out[i] = w[i] * c * acc
+        for j in range(nk[i]):
+            acc += frac[i, j] * field[k + j]
+        out[i] = w[i] * acc
 
 
 @njit
@@ -138,30 +171,36 @@ def deposit(z, d, w, zf, nu_, dz, area, out):
     density per unit total volume.  The fractions of a grain sum to one when it lies
     above the wall, so deposits conserve ``sum_i w_i`` exactly (momentum bookkeeping).
     """
-    _slice_walk(z, d, w, np.empty(0), zf, nu_, dz, area, out, out, np.empty(0), True)
+    spread(slice_fractions(z, d, zf, nu_, dz), w, np.empty(0), area, zf, out, out)
 
 
 @njit
 def deposit2(z, d, w, w2, zf, nu_, dz, area, out, out2):
     """:func:`deposit` of ``w`` into ``out`` and of ``w2`` into ``out2`` in one walk."""
-    _slice_walk(z, d, w, w2, zf, nu_, dz, area, out, out, out2, True)
+    spread(slice_fractions(z, d, zf, nu_, dz), w, w2, area, zf, out, out2)
 
 
 @njit
 def gather(z, d, field, zf, nu_, dz, w, out):
     """The transpose of :func:`deposit`: ``out_i = w_i sum_k f_ik field_k``, the grain's
     volume-weighted average of a cell field times ``w_i`` (``out`` may be ``w``)."""
-    _slice_walk(z, d, w, np.empty(0), zf, nu_, dz, 1.0, field, out, np.empty(0), False)
+    collect(slice_fractions(z, d, zf, nu_, dz), field, w, out)
 
 
 @njit
 def volume_fraction(z, d, zf, nu_, dz, area, out):
     """Solid volume fraction phi per cell (quasi-2D slab of thickness 1 d)."""
+    spread_volume(slice_fractions(z, d, zf, nu_, dz), d, area, zf, out)
+
+
+@njit
+def spread_volume(fr, d, area, zf, out):
+    """:func:`volume_fraction` with the fractions ``fr`` of :func:`slice_fractions`."""
     out[:] = 0.0
-    vol = np.empty(z.shape[0])
-    for i in range(z.shape[0]):
+    vol = np.empty(d.shape[0])
+    for i in range(d.shape[0]):
         vol[i] = math.pi * d[i] ** 3 / 6.0
-    deposit(z, d, vol, zf, nu_, dz, area, out)
+    spread(fr, vol, np.empty(0), area, zf, out, out)
 
 
 @njit

@@ -31,15 +31,18 @@ N_B = 5
 
 
 @njit
-def _spread(acc, row, za, zb, value, dz, nb):
-    """Add ``value`` times the fraction of the segment [za, zb] in each bin."""
+def _spread_branch(acc, za, zb, fx, fz, dz, nb):
+    """Add ``fx`` to row ``Q_PCZX`` and ``fz`` to ``Q_PCZZ`` times the fraction of the segment
+    [za, zb] in each bin (both rows in one walk, one division per segment: the contact
+    stresses were most of a sample's cost, measured 9 % of a saltation run's time before)."""
     lo = min(za, zb)
     hi = max(za, zb)
     length = hi - lo
     if length < 1e-12 * dz:
         k = int(lo / dz)
         if 0 <= k < nb:
-            acc[row, k] += value
+            acc[Q_PCZX, k] += fx
+            acc[Q_PCZZ, k] += fz
         return
     k0 = int(math.floor(lo / dz))
     k1 = int(math.floor(hi / dz))
@@ -47,11 +50,14 @@ def _spread(acc, row, za, zb, value, dz, nb):
         k0 = 0
     if k1 > nb - 1:
         k1 = nb - 1
+    wx = fx / length
+    wz = fz / length
     for k in range(k0, k1 + 1):
         a = max(lo, k * dz)
         b = min(hi, (k + 1) * dz)
         if b > a:
-            acc[row, k] += value * (b - a) / length
+            acc[Q_PCZX, k] += wx * (b - a)
+            acc[Q_PCZZ, k] += wz * (b - a)
 
 
 @njit
@@ -131,15 +137,13 @@ def sample(g, pr, wl, col, ctl, phig, band, acc, ts, hist):
             fxi = -fn * nx_ - ft * nz_
             fzi = -fn * nz_ + ft * nx_
             bz = z[i] - z[j]
-            _spread(acc, Q_PCZX, z[i], z[j], fxi * bz, dz, nb)
-            _spread(acc, Q_PCZZ, z[i], z[j], fzi * bz, dz, nb)
+            _spread_branch(acc, z[i], z[j], fxi * bz, fzi * bz, dz, nb)
     if wall:
         for i in range(n):
             if wfn[i] == 0.0 and wft[i] == 0.0:
                 continue
             bz = z[i] - zwall
-            _spread(acc, Q_PCZX, z[i], zwall, wft[i] * bz, dz, nb)
-            _spread(acc, Q_PCZZ, z[i], zwall, wfn[i] * bz, dz, nb)
+            _spread_branch(acc, z[i], zwall, wft[i] * bz, wfn[i] * bz, dz, nb)
     volume_fraction(z, d, zf, nu_, dz, L, phig)
     for k in range(nb):
         acc[Q_PHI, k] += phig[k]

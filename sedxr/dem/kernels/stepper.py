@@ -37,13 +37,13 @@ from .contacts import (
 )
 from .fluid import (
     camenen_drag,
-    deposit,
-    deposit2,
-    gather,
+    collect,
     implicit_update,
     interp_u,
     march_mixing_length,
-    volume_fraction,
+    slice_fractions,
+    spread,
+    spread_volume,
 )
 
 # prm
@@ -66,7 +66,7 @@ B_TOP, B_WALL, B_DRAG_FLUID, B_DRAG_GRAINS = range(4)
 N_BUD = 4
 # a grain's share of the Verlet skin lasts it about this many steps at its speed of the last
 # list build (between skin/2 and SKIN_CAP skin; see rebuild_pairs)
-SKIN_STEPS = 25
+SKIN_STEPS = 50
 SKIN_CAP = 8.0
 
 OK, ERR_OVERFLOW, ERR_OVERLAP, ERR_NONFINITE, ERR_SPEED = 0, 1, 2, 3, 4
@@ -346,8 +346,10 @@ def rebuild_pairs(g, pr, ctl):
     domain): slow grains keep the plain half skin, a saltating grain gets a wider one, so
     that it no longer forces a rebuild of the whole list every few steps (measured, s = 2000,
     Ga = 10 on 400 d: every 3 steps with the uniform skin, every 5 with the cap at 2 skin,
-    every 23 at 8 skin).  The wide shares cost little: :func:`.contacts.build_pairs` sizes
-    its cells by the narrow ones and searches around each wide grain.
+    every 23 at 8 skin; on 1181 d, 6 rows with the absorbing zone, t_c/15: every 21 steps
+    with ``SKIN_STEPS = 25``, every 35 with 50 at a 0.1 % longer list, 39 with 100, the
+    trajectory bitwise the same).  The wide shares cost little: :func:`.contacts.build_pairs`
+    sizes its cells by the narrow ones and searches around each wide grain.
     """
     ist = ctl.ist
     prm = ctl.prm
@@ -577,6 +579,7 @@ def fluid_step(g, col, ctl, area, nsub):
     implicit = flg[F_IMPLICIT] == 1
     diag = col.zerog
     slope = np.empty(g.z.shape[0] if implicit else 0)
+    fr = slice_fractions(g.z, g.d, col.zf, nu_, dz)  # for every deposit and gather of this update
     if implicit:
         rhof, nu, zc, u = prm[P_RHOF], prm[P_NU], col.zc, col.u
         # the slopes: awake grains at their velocity, the others at rest
@@ -586,12 +589,10 @@ def fluid_step(g, col, ctl, area, nsub):
             slope[i] = drag_slope(interp_u(g.z[i], zc, u, nu_, dz) - vxi, -vzi, g.d[i], rhof, nu)
         diag = col.gdiag
         diag[:] = 0.0
-        deposit2(g.z, g.d, fdacc_, slope, col.zf, nu_, dz, area, col.fgrid, diag)  # one walk for both
-    else:
-        deposit(g.z, g.d, fdacc_, col.zf, nu_, dz, area, col.fgrid)
+    spread(fr, fdacc_, slope, area, col.zf, col.fgrid, diag)  # the slopes too if implicit
     fdacc_[:] = 0.0
     if flg[F_WEIGHT] == 1 or prm[P_PHIM] > 0.0:
-        volume_fraction(g.z, g.d, col.zf, nu_, dz, area, col.phig)
+        spread_volume(fr, g.d, area, col.zf, col.phig)
     if flg[F_WEIGHT] == 1:
         for k in range(nc):
             col.fgrid[k] /= max(1.0 - col.phig[k], 0.05)
@@ -606,7 +607,7 @@ def fluid_step(g, col, ctl, area, nsub):
         for k in range(nc):
             col.fgrid[k] += diag[k] * col.u[k]  # the force the fluid received
             col.uold[k] = col.u[k] - col.uold[k]
-        gather(g.z, g.d, col.uold, col.zf, nu_, dz, slope, fdacc_)
+        collect(fr, col.uold, slope, fdacc_)
         for i in range(g.z.shape[0]):
             tot += fdacc_[i]  # the grain's share of the correction force
             if awake_[i] == 1:
@@ -652,7 +653,8 @@ def relax_fluid(niter, dtf, tol, z, vx, vz, d, zc, zf, u, lf, fgrid, diag, sa, s
     gi = np.empty(n)
     uold = np.empty(nc)
     phi = np.zeros(nc)
-    volume_fraction(z, d, zf, nu_, dz, area, phi)
+    fr = slice_fractions(z, d, zf, nu_, dz)  # the grains hold still
+    spread_volume(fr, d, area, zf, phi)
     # extra inertia rho_f (1/1 - 1/dtf) turns the step of the cells with grains into 1
     inertia = rhof * (1.0 - 1.0 / dtf) if dtf > 1.0 else 0.0
     for it in range(niter):
@@ -662,14 +664,9 @@ def relax_fluid(niter, dtf, tol, z, vx, vz, d, zc, zf, u, lf, fgrid, diag, sa, s
             diag[k] = 0.0
         for i in range(n):
             uf = interp_u(z[i], zc, u, nu_, dz)
-            wx = uf - vx[i]
-            wz = -vz[i]
-            ww = math.sqrt(wx * wx + wz * wz)
-            c = 0.125 * math.pi * rhof * d[i] * d[i]
-            fi[i] = c * camenen_drag(ww, nu, d[i]) * wx
-            gi[i] = drag_slope(wx, wz, d[i], rhof, nu)
-        deposit(z, d, fi, zf, nu_, dz, area, fgrid)
-        deposit(z, d, gi, zf, nu_, dz, area, diag)
+            fi[i] = drag_force(uf, vx[i], vz[i], d[i], rhof, nu)[0]
+            gi[i] = drag_slope(uf - vx[i], -vz[i], d[i], rhof, nu)
+        spread(fr, fi, gi, area, zf, fgrid, diag)
         for k in range(nc):
             fgrid[k] -= diag[k] * u[k]
             if phi[k] > 0.0:
