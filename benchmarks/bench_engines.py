@@ -6,8 +6,10 @@ On a shared machine, one run after the other can differ by 5-10 % in either dire
 same code (measured 2026-12-21, process time, the other core busy); two runs at the same time,
 one per core, see the same machine.  So this runs the engine of the working tree and the one of
 ``--baseline`` (a commit, extracted with ``git archive`` into a temporary folder) at the same time,
-each in its own process on one thread, from the same saved state, and prints each round's CPU
-time per time unit and the ratio.  Nothing else should run on the machine meanwhile.
+each in its own process on one thread and pinned to its own core (swapped every round), from the
+same saved state, and prints each round's CPU time per time unit, the ratio, and the geometric
+mean of the ratios (even rounds cancel a difference between the cores).  Nothing else should run on
+the machine meanwhile.
 
 The state: saltation, s = 2000, Ga = 10, 6 rows with the absorbing zone, dt = t_c/15 with the
 implicit drag coupling (the step of ``examples/saltation_1181_fast.toml``), 10 t after the kicked
@@ -27,6 +29,7 @@ import tempfile
 from io import BytesIO
 from pathlib import Path
 
+import numpy as np
 from bench_absorb import STEP15, ZONE
 from bench_sleep import saltation
 
@@ -70,15 +73,22 @@ def main():
         env = os.environ | {"SEDXR_NUM_THREADS": "1"}
         print(f"state {state}, {a.duration:g} t per round; CPU s per time unit")
         print(f"{'round':>5} {a.baseline:>10} {'working':>10} {'ratio':>6}")
+        ratios = []
         for r in range(a.rounds):
+            # each on its own core, the cores swapped every round: the two cores of a shared
+            # machine need not be equally fast (measured: the same engine 0.82-1.08x of itself)
+            cores = (0, 1) if r % 2 == 0 else (1, 0)
             procs = [subprocess.Popen([sys.executable, "-c", CHILD, str(state), str(a.duration)],
-                                      env=env | {"PYTHONPATH": str(path)}, stdout=subprocess.PIPE, text=True)
-                     for path in (base, ROOT)]
+                                      env=env | {"PYTHONPATH": str(path)}, stdout=subprocess.PIPE, text=True,
+                                      preexec_fn=lambda c=core: os.sched_setaffinity(0, {c}))
+                     for path, core in zip((base, ROOT), cores)]
             outs = [p.communicate()[0] for p in procs]
             if any(p.returncode for p in procs):
                 sys.exit(f"round {r + 1}: a run failed (exit codes {[p.returncode for p in procs]})")
             old, new = (float(o.split()[-1]) for o in outs)
-            print(f"{r + 1:5d} {old:10.3f} {new:10.3f} {old / new:5.2f}x", flush=True)
+            ratios.append(old / new)
+            print(f"{r + 1:5d} {old:10.3f} {new:10.3f} {old / new:5.2f}x  (cores {cores[0]}, {cores[1]})", flush=True)
+        print(f"geometric mean of the ratios: {np.exp(np.mean(np.log(ratios))):.2f}x")
 
 
 if __name__ == "__main__":
