@@ -2,6 +2,7 @@
 
     SEDXR_NUM_THREADS=1 python benchmarks/bench_absorb.py [--length 400] [--duration 400] [--theta 0.016]
     SEDXR_NUM_THREADS=1 python benchmarks/bench_absorb.py --scaling 400 1181 2400   # cost against length
+    SEDXR_NUM_THREADS=1 python benchmarks/bench_absorb.py --bedload                 # the coarse step on bedload
 
 Saltation, s = 2000, Ga = 10 (kn = 30000, fluid_interval = 6, kicked start at Θ = 0.02 for 40 t,
 then 20 t at ``--theta`` before the measurement), in the configurations
@@ -20,6 +21,10 @@ Each is an independent realisation (its own bed and history).  Printed: wall sec
 unit and its ratio to ``full`` (measured in the same run), and Q, M, mu_b with their batch-means
 standard errors (10 batches), and the difference to ``full`` in combined standard errors.  The
 layer_impacts benchmark is the single-impact check of the absorbing zone.  Prints; asserts nothing.
+
+``--bedload``: the step alone on bedload (s = 2.65, Ga = 20, 10 rows, 100 d), ``full`` against
+``full, dt/15`` at rest (Θ = 0.03) and in transport (Θ = 0.1): CPU seconds per time unit, particle-
+steps per second and the ratio (the thin bed is not for bedload, docs/dem.md).
 
 ``--scaling L...``: the cost alone, at each domain length, after a short start (kicked 10 t, then
 6 t at ``--theta``), over ``--scaling-duration`` time units: wall seconds per time unit, particle-
@@ -82,6 +87,27 @@ def scaling(lengths, configs, theta, duration):
                   f"{1e6 * wall / sc.n:12.1f} {ref / wall:7.2f}x", flush=True)
 
 
+def bedload_cost(duration):
+    """The coarse step on bedload (s = 2.65, Ga = 20, 10 rows, 100 d, the configuration verified
+    there): cost at rest and in transport, each configuration from its own start (20 t)."""
+    print(f"{'Θ':>5} {'config':>12} {'grains':>6} {'dt':>9} {'CPU/t':>8} {'M ps/s':>7} {'speed-up':>8} {'Q':>8}")
+    for theta in (0.03, 0.1):
+        ref = None
+        for name in ("full", "full, dt/15"):
+            p = dem.Params(**CONFIGS[name]["params"])
+            sc = dem.sediment_bed(2.65, 20.0, theta, length=100.0, layers=10, sample_height=30.0,
+                                  column_height=30.0, params=p)
+            dem.run(sc, 20.0, sample_every=2.0, progress=False)
+            steps0 = int(sc.ist[K.S_STEP])
+            t0 = time.process_time()
+            ds = dem.run(sc, duration, sample_every=duration / 2, progress=False)
+            cpu = (time.process_time() - t0) / duration
+            ps = sc.n * (int(sc.ist[K.S_STEP]) - steps0) / (cpu * duration)
+            ref = ref or cpu
+            print(f"{theta:5.2f} {name:>12} {sc.n:6d} {sc.params.dt:9.2e} {cpu:8.3f} {ps / 1e6:7.2f} "
+                  f"{ref / cpu:7.2f}x {float(ds.Q.mean()):8.5f}", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--length", type=float, default=400.0)
@@ -90,7 +116,11 @@ def main():
     ap.add_argument("--configs", nargs="*", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--scaling", nargs="*", type=float, help="cost only, at these lengths [d]")
     ap.add_argument("--scaling-duration", type=float, default=3.0)
+    ap.add_argument("--bedload", action="store_true", help="the coarse step on bedload: at rest, in transport")
     a = ap.parse_args()
+    if a.bedload:
+        bedload_cost(4.0)
+        return
     if a.scaling:
         scaling(a.scaling, a.configs, a.theta, a.scaling_duration)
         return
