@@ -86,10 +86,10 @@ def slice_fractions(z, d, zf, nu_, dz):
     ``frac[i, j] = f_{i, k0[i] + j}``, :func:`slice_fraction`'s segment volume (to round-off;
     the part of a grain below the wall counts in the first cell, above the grid in the last).
     The segment volume is evaluated once per face, with the faces clipped to the grain, in
-    loops without branches (measured 3x faster than a walk that tests each face).  A fluid
+    loops without branches (measured 1.7x faster than a walk that tests each face).  A fluid
     update deposits the drag and its slopes and gathers the correction with the same
-    fractions (``fluid_step``), so they are computed once per update (measured, 7,079 grains,
-    dz = d/20: the three walks that recomputed them were 1.5 ms of a 2.3 ms update).
+    fractions (``fluid_step``), so they are computed once per update (measured on an idle
+    core, 7,079 grains, dz = d/20: an update 1.9 ms before, 0.9-1.05 ms after).
     """
     n = z.shape[0]
     nc = zf.shape[0] - 1
@@ -115,7 +115,7 @@ def slice_fractions(z, d, zf, nu_, dz):
         row = frac[i]
         for j in range(cells + 1):  # the segment volume below each face, the face clipped to the grain
             s = min(max(zf[k + j] - zp, -r), r)
-            row[j] = r * r * s - s * s * s / 3.0
+            row[j] = _segment(s, r)
         if k == 0:  # the part below the wall counts in the first cell
             row[0] = -r * r * r * (2.0 / 3.0)
         if k + cells == nc:  # and above the grid in the last
