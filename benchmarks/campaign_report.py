@@ -4,6 +4,7 @@
     python benchmarks/campaign_report.py examples/campaign_bedload --stages     # + per-stage layer table
     python benchmarks/campaign_report.py examples/campaign_bedload --refit      # + the model's parameters refitted
     python benchmarks/campaign_report.py examples/campaign_bedload --attribution  # + each series' own parameters
+    python benchmarks/campaign_report.py examples/campaign_bedload --friction     # + mu_b by Im and Θ/Θ_t^r
     python benchmarks/campaign_report.py examples/campaign_bedload --archive datasets/simulated_thresholds
 
 Public API only, as a user would: every finished run of a ``dem.cessation`` sweep
@@ -14,7 +15,9 @@ and Z_Δ to the stages that entered the threshold fits (:func:`sedxr.analysis.re
 eqs (7d), (7e) on the stages below 1.5 Θ_t^r of their series) and compares the model with the
 refitted and with the paper's parameters against the simulated thresholds.  ``--attribution``
 refits them to each series alone and solves the model with one own parameter at a time and with
-all five: which parameter's difference from the paper's makes a series' miss.  ``--archive OUT``
+all five: which parameter's difference from the paper's makes a series' miss.  ``--friction``
+groups μ_b of the fitted stages by the impact number Im = Ga sqrt(s + 0.5) and by Θ/Θ_t^r, the
+axis of the paper's Figure S2a, on which it finds μ_b "relatively constant".  ``--archive OUT``
 writes each finished series as a small summary (:func:`sedxr.sweep.write_series_summaries`: no
 profiles) named ``<archive>_s<s>_Ga<Ga>_L<L>_seed<k>.nc`` into OUT, the format of
 ``datasets/simulated_thresholds`` (:func:`sedxr.datasets.load_simulated`).  Prints; asserts
@@ -136,6 +139,30 @@ def attribution_table(rows):
               + f" {float(own.theta_rt / own.theta_rt_own):6.2f}")
 
 
+def friction_table(rows, im_edges=(0, 5, 50, 150, 250, np.inf), ratio_edges=(1, 1.3, 1.6, 2, 3, np.inf)):
+    """μ_b of the stages that entered the threshold fits, grouped by Im = Ga sqrt(s + 0.5) and by
+    Θ/Θ_t^r (the axis of the paper's Figure S2a): the number of stages, mean and standard
+    deviation per group."""
+    im, ratio, mu = [], [], []
+    for r in rows:
+        if not np.isfinite(r["theta_rt"]):
+            continue
+        lay, used = series_layer(r)
+        m = lay.mu_b.where(used).values
+        ok = np.isfinite(m)
+        mu.append(m[ok])
+        ratio.append(lay.Theta.values[ok] / r["theta_rt"])
+        im.append(np.full(ok.sum(), r["Ga"] * np.sqrt(r["s"] + 0.5)))
+    im, ratio, mu = (np.concatenate(v) for v in (im, ratio, mu))
+    print(f"\nmu_b of the fitted stages ({mu.size}; paper: 0.63)")
+    for name, x, edges in (("Im", im, im_edges), ("Θ/Θ_t^r", ratio, ratio_edges)):
+        print(f"{name:>8} {'from':>6} {'to':>6} {'stages':>6} {'mean':>6} {'std':>6}")
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            sel = (x >= lo) & (x < hi)
+            if sel.any():
+                print(f"{'':>8} {lo:6g} {hi:6g} {int(sel.sum()):6d} {mu[sel].mean():6.3f} {mu[sel].std():6.3f}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("archives", nargs="+", type=Path)
@@ -143,6 +170,7 @@ def main(argv=None):
     ap.add_argument("--refit", action="store_true", help="also refit the model's parameters to the stages")
     ap.add_argument("--attribution", action="store_true",
                     help="also each series' own parameters and the model solved with them")
+    ap.add_argument("--friction", action="store_true", help="also mu_b grouped by Im and by Θ/Θ_t^r")
     ap.add_argument("--archive", type=Path, help="write the finished series as summaries into this folder")
     a = ap.parse_args(argv)
     if a.archive:
@@ -150,7 +178,7 @@ def main(argv=None):
             for path in write_series_summaries(arc, a.archive):
                 print("wrote", path)
         return
-    table, rows = series_rows(a.archives, a.stages or a.refit or a.attribution)
+    table, rows = series_rows(a.archives, a.stages or a.refit or a.attribution or a.friction)
     print(format_table(threshold_conditions(table), [("archive", "archive", "{}"), *THRESHOLD_COLUMNS]))
     if a.stages:
         stage_table(rows)
@@ -158,6 +186,8 @@ def main(argv=None):
         refit_table(rows)
     if a.attribution:
         attribution_table(rows)
+    if a.friction:
+        friction_table(rows)
 
 
 if __name__ == "__main__":
