@@ -128,7 +128,7 @@ def _save(fig, path):
     from ..io import atomic_path
 
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=150)
+        fig.savefig(tmp, dpi=150, bbox_inches="tight")  # legends placed beside the axes
 
 
 def _diagram(args):

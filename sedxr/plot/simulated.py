@@ -163,16 +163,18 @@ def simulated_figure3(f3: xr.Dataset, ax=None):
     from .diagrams import validation_diagram
 
     ax = validation_diagram(f3, ax=ax)
-    lines: dict = {}  # one model line per simulated s
+    lines: dict = {}  # one model line and one legend entry per simulated s
     for i in range(f3.sizes["sim"]):
         s, ga = float(f3.sim_s[i]), float(f3.sim_Ga[i])
-        if s not in lines:
+        first = s not in lines
+        if first:
             (lines[s],) = ax.plot(f3["Ga"], f3.sim_model_line.isel(sim=i), ":", lw=1,
                                   label=f"model, spheres, s = {s:g}")
-        ln = lines[s]
         ax.errorbar([ga], [float(f3.sim_theta_rt[i])], yerr=[float(f3.sim_theta_rt_std[i])], fmt="*", ms=11,
-                    color=ln.get_color(), mec="k", label=f"sedxr simulation, s = {s:g}, Ga = {ga:g}")
-    ax.legend(fontsize=6, loc="best")
+                    color=lines[s].get_color(), mec="k",
+                    label=f"sedxr simulation, s = {s:g}" if first else "_nolegend_")
+    # beside the axes: inside, the legend covers the simulated points at Ga = 10-100
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     return ax
 
 
