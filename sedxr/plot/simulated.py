@@ -135,7 +135,8 @@ FIGURE9_CONDITIONS = ((2000.0, 10.0), (1.1, 20.0))
 
 def _figure9_data(drag: str) -> xr.Dataset:
     """Near-bed v_x distributions at the paper's two Figure 9 conditions, from the series that
-    kept their histograms (per condition the largest domain, then the lowest seed)."""
+    kept their histograms (per condition the campaign's series, ``simulated_campaign``, else the
+    largest domain, then the lowest seed)."""
     from ..analysis import velocity_distribution
     from ..datasets import load_simulated
     from ..threshold import rebound_threshold
@@ -144,11 +145,13 @@ def _figure9_data(drag: str) -> xr.Dataset:
     if "vx_count" not in every:
         raise ValueError("no archived series holds the near-bed v_x histograms (vx_count) of Figure 9")
     have = (every["vx_count"].fillna(0.0).sum(("Theta", "vx_bin")) > 0).values
+    campaign = set(load_simulated("simulated_campaign")["series"].values.ravel())
     pick = []
-    for s, ga in FIGURE9_CONDITIONS:  # per condition: the largest domain, then the lowest seed
+    for s, ga in FIGURE9_CONDITIONS:
         cands = [i for i in np.nonzero(have)[0] if float(every.s[i]) == s and float(every.Ga[i]) == ga]
         if cands:
-            pick.append(max(cands, key=lambda i: (float(every.length[i]), -float(every.seed[i]))))
+            pick.append(max(cands, key=lambda i: (str(every.series[i].item()) in campaign, float(every.length[i]),
+                                                  -float(every.seed[i]))))
     sel = every.isel(series=pick)
     vd = velocity_distribution(sel[["vx_count"]].assign_coords(s=sel["s"]))
     model = rebound_threshold(sel["s"], sel["Ga"], drag=drag).theta_rt

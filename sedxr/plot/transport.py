@@ -26,7 +26,7 @@ def _groups(cmp: xr.Dataset, by: str = "Ga"):
     """(label, sub-dataset) pairs, one per value of ``by`` when it is a dimension and that value
     has a simulated stage (``Vx``): a grid's empty cells get no legend entry."""
     if by in cmp.dims:
-        subs = [(f"{by} = {float(v):g}", cmp.sel({by: v})) for v in cmp[by].values]
+        subs = [(f"{by} = {float(v):.4g}", cmp.sel({by: v})) for v in cmp[by].values]
         return [(k, g) for k, g in subs if "Vx" not in g or bool(g["Vx"].notnull().any())] or [(None, cmp)]
     return [(None, cmp)]
 
@@ -56,7 +56,7 @@ def figure4(cmp: xr.Dataset, axes=None):
     ndarray of Axes
         (a) ``U_x - V_x`` against ``Im Θ/Θ_t^r`` with eq. (7a) at mu_b^o per Ga; (b) ``V_z``
         against ``sqrt([mu_b^-2 V_x]_{Θ≈Θ_t^r} V_x)`` with slope α; (c) ``Z`` against
-        ``β mu_b^-1 Θ + s V_z^2`` with the 1:1 line.
+        ``β mu_b^-1 Θ + s V_z^2`` with the 1:1 line, on log axes.
     """
     ax = _axes(axes, 3)
     groups = _groups(cmp)
@@ -67,10 +67,16 @@ def figure4(cmp: xr.Dataset, axes=None):
         ax[0].axhline(float(np.nanmean(g["slip_model"].values)), color=c, lw=1.2)
         _scatter(ax[1], g["Vz_scale"], g["Vz"], label, c)
         _scatter(ax[2], g["Z_model"], g["Z"], label, c)
-    for a, (xname, yname) in zip(ax[1:], (("Vz_scale", "Vz"), ("Z_model", "Z")), strict=True):
-        lim = np.nanmax([np.nanmax(cmp[xname].values), np.nanmax(cmp[yname].values)]) * 1.1
-        xs = np.array([0.0, lim])
-        a.plot(xs, (alpha if xname == "Vz_scale" else 1.0) * xs, "k-", lw=1)
+    lim = np.nanmax([np.nanmax(cmp["Vz_scale"].values), np.nanmax(cmp["Vz"].values)]) * 1.1
+    ax[1].plot([0.0, lim], [0.0, alpha * lim], "k-", lw=1)
+    # Z spans bedload (~0.3) to saltation (~10): on log axes both show
+    zs = np.concatenate([np.ravel(cmp["Z_model"].values), np.ravel(cmp["Z"].values)])
+    zs = zs[np.isfinite(zs) & (zs > 0)]
+    if zs.size:
+        lims = np.array([zs.min() / 1.5, zs.max() * 1.5])
+        ax[2].plot(lims, lims, "k-", lw=1)
+        ax[2].set_xscale("log")
+        ax[2].set_yscale("log")
     ax[0].set_xscale("log")
     ax[0].set_xlabel(r"$\mathrm{Im}\,\Theta/\Theta_t^r$")
     ax[0].set_ylabel(r"$U_x - V_x$")
@@ -195,6 +201,9 @@ def velocity_distribution(vd: xr.Dataset, ax=None, by: str = "Theta"):
     cols = _colors(len(groups))
     for (label, g), c in zip(groups, cols, strict=True):
         ax.plot(g["vx_hat"].values, g["p_vx"].values, "-", color=c, label=label)
+    seen = np.ravel(xr.broadcast(vd["vx_hat"], vd["p_vx"])[0].where(vd["p_vx"] > 0).values)
+    if np.isfinite(seen).any():  # the histogram's range, not its empty tail bins
+        ax.set_xlim(np.nanmin(seen) - 0.5, np.nanmax(seen) + 0.5)
     ax.set_yscale("log")
     ax.set_xlabel(r"$v_x/\sqrt{\hat g d}$")
     ax.set_ylabel("probability density")
