@@ -16,6 +16,13 @@ Each relation is fitted to the data the paper shows it against:
   (Figure 5b), stages near the threshold, with the simulated Θ_t^r.
 
 Eq. (7a) has no free parameter once μ_b is known (it is tested, not fitted: Figure 4a).
+
+By default the residuals are relative (divided by the ordinate): across s and Ga the ordinates
+span decades (Z from 0.2 d in viscous bedload to 13 d in aeolian saltation, V_z from 0.01 to
+0.3), and absolute residuals let the largest values set the fit.  For β this matters most: in
+saltation Z - s V_z^2 is the small difference of two large numbers (Θ/μ_b ~ 0.01 there), and on
+the campaign's 152 stages absolute least squares gave β = 0.47 ± 1.06, relative 0.93 ± 0.04
+(bedload alone: 1.01 and 0.93).
 """
 
 from __future__ import annotations
@@ -43,17 +50,20 @@ _RELATION = {
     "Z_Delta": "eq. (7d) U_x(Z; Z_Delta) with the simulated Theta_t^r, near-threshold stages (Figure 5a)",
 }
 _BOUNDS = {"gamma": (1e-6, 1.0 - 1e-9), "Z_Delta": (-5.0, 20.0)}
+RESIDUALS = ("relative", "absolute")
 
 
 def _flat(da: xr.DataArray, mask: xr.DataArray) -> np.ndarray:
     return np.asarray(da.broadcast_like(mask).where(mask).values, dtype=float).ravel()[np.asarray(mask.values).ravel()]
 
 
-def _linear_through_origin(x, y):
-    """y = p x: estimate, standard error (residual-scaled), rms residual."""
-    sxx = float(np.sum(x * x))
-    p = float(np.sum(x * y)) / sxx
-    r = y - p * x
+def _linear_through_origin(x, y, scale):
+    """y = p x, residuals divided by ``scale``: estimate, standard error (residual-scaled), rms
+    of the scaled residual."""
+    xs, ys = x / scale, y / scale
+    sxx = float(np.sum(xs * xs))
+    p = float(np.sum(xs * ys)) / sxx
+    r = ys - p * xs
     dof = max(x.size - 1, 1)
     return p, float(np.sqrt(np.sum(r * r) / dof / sxx)), float(np.sqrt(np.mean(r * r)))
 
@@ -64,9 +74,10 @@ def _constant(y):
     return float(y.mean()), float(np.sqrt(np.sum(r * r) / dof / y.size)), float(np.sqrt(np.mean(r * r)))
 
 
-def _nonlinear(model, y, p0, bounds):
-    """One-parameter least squares; SE from the Jacobian, scaled by the residual variance."""
-    res = optimize.least_squares(lambda p: model(p[0]) - y, [p0], bounds=([bounds[0]], [bounds[1]]),
+def _nonlinear(model, y, scale, p0, bounds):
+    """One-parameter least squares of (model - y)/scale; SE from the Jacobian, scaled by the
+    residual variance."""
+    res = optimize.least_squares(lambda p: (model(p[0]) - y) / scale, [p0], bounds=([bounds[0]], [bounds[1]]),
                                  x_scale="jac", xtol=1e-14, ftol=1e-14, gtol=1e-14)
     if not res.success:
         raise RuntimeError(f"the least-squares fit did not converge: {res.message}")
@@ -79,7 +90,7 @@ def _nonlinear(model, y, p0, bounds):
 
 
 def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_threshold=None, dim: str = "Theta",
-                     theta=None, kappa: float = 0.4) -> xr.Dataset:
+                     theta=None, kappa: float = 0.4, residuals: str = "relative") -> xr.Dataset:
     """Least-squares fits of μ_b^o, α, β, γ and Z_Δ to simulated stage averages.
 
     Parameters
@@ -105,12 +116,17 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
         Must be positive at every fitted stage.
     kappa : float
         von Kármán constant of eqs (7d), (7e) (0.4, as the paper; not fitted).
+    residuals : {"relative", "absolute"}
+        ``"relative"`` (default): each relation's residual divided by its ordinate (Z for
+        eq. (7c)), so that every stage counts by its relative misfit, as on the log axes the
+        ordinates need across s and Ga; ``"absolute"``: plain least squares of the ordinate.
 
     Returns
     -------
     Dataset
         ``value``, ``std_error``, ``paper_value`` (the paper's, Section 3.2),
-        ``n_points``, ``rms_residual`` (of the fitted relation, in its ordinate's units) over
+        ``n_points``, ``rms_residual`` (of the fitted relation: relative, or in its ordinate's
+        units with ``residuals="absolute"``) over
         ``param`` = (mu_b0, alpha, beta, gamma, Z_Delta), and ``covariance`` over
         (``param``, ``param_2``), the format :mod:`sedxr.threshold.bands` takes.
         ``attrs["relation_<param>"]`` says what was fitted to which stages.
@@ -122,8 +138,9 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
 
     Notes
     -----
-    Each relation is an ordinary least-squares fit of its own ordinate (V_z, Z - sV_z^2, U_x,
-    V_x; μ_b for μ_b^o), unweighted as the stage averages carry no errors of their own; the
+    Each relation is a least-squares fit of its own ordinate (V_z, Z - sV_z^2, U_x, V_x; μ_b
+    for μ_b^o, whose fit is the mean either way), relative to the ordinate (V_z, Z, U_x, V_x)
+    by default, with no other weights as the stage averages carry no errors of their own; the
     standard errors are scaled by the residual variance (the scatter about the relation, so
     model error is counted as noise).  The relations are fitted separately, as the paper's
     figures do, so the covariance is diagonal: correlations between parameters of different
@@ -141,6 +158,8 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
     (0.781, 8)
     """
     purpose = "the refit of the model parameters (Section 3.2)"
+    if residuals not in RESIDUALS:
+        raise ValueError(f"residuals={residuals!r} is invalid: valid values are {RESIDUALS}")
     mub, vx, vz, ux, z = (require(ds, n, purpose) for n in ("mu_b", "Vx", "Vz", "Ux", "Z"))
     s = require(ds, "s", purpose)
     ga = require(ds, "Ga", purpose)
@@ -170,20 +189,23 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
     # the reference stage of eq. (7b): the smallest fitted Theta of each series
     ref_theta = theta.where(stages).min(dim)
     ref = (vx / mub**2).where(stages & (theta == ref_theta)).max(dim)
+    def scale(da, mask=stages):  # the divisor of the residuals
+        return np.abs(pts(da, mask)) if residuals == "relative" else 1.0
+
     fits = {
         "mu_b0": _constant(pts(mub)),
-        "alpha": _linear_through_origin(pts(np.sqrt(ref * vx)), pts(vz)),
-        "beta": _linear_through_origin(pts(theta / mub), pts(z - s * vz**2)),
+        "alpha": _linear_through_origin(pts(np.sqrt(ref * vx)), pts(vz), scale(vz)),
+        "beta": _linear_through_origin(pts(theta / mub), pts(z - s * vz**2), scale(z)),
     }
     sq = np.sqrt(pts(theta_rt, near))
     red = pts(ga, near) * sq
     zn, uxn, vxn = pts(z, near), pts(ux, near), pts(vx, near)
     wall = np.vectorize(kernels.law_of_the_wall, otypes=[float])
     ratio = np.vectorize(kernels.rebound_velocity_ratio, otypes=[float])
-    fits["Z_Delta"] = _nonlinear(lambda zd: sq * wall(red * (zn + zd), red, kappa), uxn,
+    fits["Z_Delta"] = _nonlinear(lambda zd: sq * wall(red * (zn + zd), red, kappa), uxn, scale(ux, near),
                                  ModelParameters().Z_Delta, _BOUNDS["Z_Delta"])
-    fits["gamma"] = _nonlinear(lambda g: sq * ratio(uxn / sq, g, kappa), vxn, ModelParameters().gamma,
-                               _BOUNDS["gamma"])
+    fits["gamma"] = _nonlinear(lambda g: sq * ratio(uxn / sq, g, kappa), vxn, scale(vx, near),
+                               ModelParameters().gamma, _BOUNDS["gamma"])
     names = list(REFIT_PARAMETERS)
     value = np.array([fits[n][0] for n in names])
     std = np.array([fits[n][1] for n in names])
@@ -197,7 +219,8 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
                          {"units": "1", "long_name": "value of Pahtz & Duran (2018), Section 3.2"}),
          "n_points": ("param", np.array(counts), {"units": "1", "long_name": "stages in the fit"}),
          "rms_residual": ("param", np.array([fits[n][2] for n in names]),
-                          {"units": "1", "long_name": "rms residual of the fitted relation (its ordinate's units)"}),
+                          {"units": "1", "long_name": f"rms residual of the fitted relation ({residuals}; absolute: "
+                                                      "in its ordinate's units)"}),
          "covariance": (("param", "param_2"), np.diag(std**2),
                         {"units": "1", "long_name": "covariance of the refitted parameters (separate fits: diagonal)"}),
          },
@@ -207,7 +230,8 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
     out["param_2"].attrs = {"long_name": "model parameter", "units": "1"}
     out.attrs = {f"relation_{n}": _RELATION[n] for n in names}
     out.attrs.update({
-        "method": "ordinary least squares of each relation separately (paper Section 3.2, Figures 4, 5, S2)",
+        "method": f"least squares of each relation separately, {residuals} residuals "
+                  "(paper Section 3.2, Figures 4, 5, S2)",
         "kappa": float(kappa),
         "source": ds.attrs.get("title", "simulated stage averages") + f"; {int(stages.sum())} stages",
         "references": PAPER_REFERENCE,
@@ -273,7 +297,7 @@ def own_parameter_thresholds(ds: xr.Dataset, *, theta_rt=None, stages=None, near
     >>> own = own_parameter_thresholds(lay.assign(s=10.0, Ga=1.0), theta_rt=float(fit.theta_rt),
     ...                                stages=fit.used.reindex_like(lay.Theta, fill_value=False))
     >>> print(f"{float(own.theta_rt / own.theta_rt_paper):.2f} {float(own.theta_rt / own.theta_rt_own):.2f}")
-    1.15 0.98
+    1.15 0.96
     """
     purpose = "own_parameter_thresholds"
     s, ga = (float(require(ds, n, purpose)) for n in ("s", "Ga"))

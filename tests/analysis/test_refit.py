@@ -92,6 +92,26 @@ def test_stage_selection_and_bad_input():
         refit_parameters(ds.drop_vars("Vz"))
 
 
+def test_relative_residuals_count_each_stage_by_its_relative_misfit():
+    """Default residuals are relative to the ordinate: with 1 % multiplicative noise the rms of
+    eq. (7b)'s residual is of that size whatever V_z is; absolute residuals are in V_z's units
+    (V_z ~ 0.1-0.4 here, so 10x smaller).  Both recover exact stages."""
+    exact = synthetic()
+    for residuals in ("relative", "absolute"):
+        fit = refit_parameters(exact, kappa=KAPPA, residuals=residuals)
+        assert float(fit.value.sel(param="beta")) == pytest.approx(TRUE["beta"], rel=1e-7)
+        assert residuals in fit.attrs["method"]
+    noisy = synthetic(noise=0.01, seed=3)
+    rel = refit_parameters(noisy, kappa=KAPPA)
+    ab = refit_parameters(noisy, kappa=KAPPA, residuals="absolute")
+    vz = float(np.sqrt((noisy.Vz**2).mean()))
+    assert 0.004 < float(rel.rms_residual.sel(param="alpha")) < 0.03
+    assert float(ab.rms_residual.sel(param="alpha")) == pytest.approx(
+        float(rel.rms_residual.sel(param="alpha")) * vz, rel=0.5)
+    with pytest.raises(ValueError, match=r"residuals='log' is invalid: valid values are \('relative', 'absolute'\)"):
+        refit_parameters(noisy, residuals="log")
+
+
 def test_the_refit_is_a_covariance_for_the_model_bands():
     fit = refit_parameters(synthetic(noise=0.01), kappa=KAPPA)
     band = model_band(2.65, 20.0, fit, drag="sphere")
