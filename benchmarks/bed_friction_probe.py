@@ -9,7 +9,9 @@ number (one bed each: sediment_bed, 30 d column, 100 time units of spin-up, then
 the next ``--duration``, sedxr.analysis.time_average) this probe varies, one at a time, what the
 issue names: the restitution e, the contact friction mu_c, the tangential law, its damping and the
 normal force of its Coulomb limit, the contact stiffness, the added mass, the number of bed layers,
-the polydispersity and the seed (the noise of one bed).  For each it prints
+the polydispersity, the seed (the noise of one bed) and the mixing length inside the bed
+(``Params(mixing_phi_max=0.6)``: the fluid's turbulent stress damped where the bed is dense);
+``--Ga`` moves the condition (s = 2.65 throughout).  For each it prints
 
 * mu_b at z_r from the momentum-balance stresses and from the sampled ones (they must agree);
 * the bed surface z_r, the volume fraction there and the top of the dense bed (where the density,
@@ -55,6 +57,7 @@ CASES = {
     "d0.7-1.3": ({}, {"diameters": (0.7, 1.3)}),
     "bidisperse": ({}, {"distribution": "bidisperse"}),
     "bidisperse-seed1": ({}, {"distribution": "bidisperse", "seed": 1}),
+    "mixing-damped-in-bed": ({"mixing_phi_max": 0.6}, {}),
 }
 MU_PAPER = 0.63
 
@@ -70,10 +73,10 @@ def depth_to(mu, z_r, target=MU_PAPER):
     return float("nan")
 
 
-def probe(label, params, bed, theta, length, duration):
+def probe(label, params, bed, theta, length, duration, ga=20.0):
     t0 = time.perf_counter()
     kw = {"layers": 10, "seed": 0} | bed
-    sc = dem.sediment_bed(2.65, 20.0, theta, length=length, params=dem.Params(**params),
+    sc = dem.sediment_bed(2.65, ga, theta, length=length, params=dem.Params(**params),
                           sample_height=30.0, column_height=30.0, **kw)
     dem.run(sc, 100.0, sample_every=2.0, progress=False)
     avg = analysis.time_average(dem.run(sc, duration, sample_every=2.0, progress=False), steady="M")
@@ -98,16 +101,17 @@ def main():
     ap.add_argument("--length", type=float, default=100.0)
     ap.add_argument("--duration", type=float, default=200.0)
     ap.add_argument("--theta", type=float, default=0.1)
+    ap.add_argument("--Ga", type=float, default=20.0, help="Galileo number (the Z excess grows with it)")
     ap.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
     a = ap.parse_args()
     cols = ["case", "Q", "M", "mu_b", "mu_b_direct", "z_r", "phi_zr", "z_dense", "mu_dense", "depth_063",
             "Z", "Z_7c", "slip", "slip_7a", "wall"]
-    print(f"s = 2.65, Ga = 20, Theta = {a.theta}, L = {a.length:g} d, averaged over the steady part of "
+    print(f"s = 2.65, Ga = {a.Ga:g}, Theta = {a.theta}, L = {a.length:g} d, averaged over the steady part of "
           f"{a.duration:g} t after 100 t")
     print(" ".join(f"{c:>11}" for c in cols))
     for label in a.cases:
         params, bed = CASES[label]
-        r = probe(label, params, bed, a.theta, a.length, a.duration)
+        r = probe(label, params, bed, a.theta, a.length, a.duration, a.Ga)
         print(" ".join(f"{r[c]:>11}" if isinstance(r[c], str) else f"{r[c]:11.4f}" for c in cols), flush=True)
 
 

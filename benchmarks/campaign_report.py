@@ -92,7 +92,7 @@ def model_threshold(r, **params):
     return float(sedxr.rebound_threshold(r["s"], r["Ga"], drag="sphere", params=ModelParameters(**params)).theta_rt)
 
 
-def refit_table(rows):
+def refit_table(rows, residuals="figure"):
     parts = []
     for k, r in enumerate(rows):
         lay, used = series_layer(r)
@@ -103,9 +103,11 @@ def refit_table(rows):
     ds = xr.concat(parts, "series", join="outer", coords="different", compat="equals")
     ok = ds.used.fillna(False).astype(bool) & np.isfinite(ds.theta_rt)
     near = ok & (ds.Theta_value < 1.5 * ds.theta_rt)
-    fit = refit_parameters(ds, stages=ok, near_threshold=near, dim="stage", theta=ds.Theta_value)
+    fit = refit_parameters(ds, stages=ok, near_threshold=near, dim="stage", theta=ds.Theta_value,
+                           residuals=residuals)
     values = {p: float(fit.value.sel(param=p)) for p in fit.param.values}
-    print(f"\nrefit over {len(rows)} series ({int(ok.sum())} stages; eqs (7d), (7e): {int(near.sum())})")
+    print(f"\nrefit over {len(rows)} series ({int(ok.sum())} stages; eqs (7d), (7e): {int(near.sum())}; "
+          f"{residuals} residuals)")
     print(f"{'param':>8} {'refit':>8} {'± SE':>8} {'paper':>7} {'n':>4} {'rms resid':>9}")
     for p in fit.param.values:
         f = fit.sel(param=p)
@@ -171,6 +173,8 @@ def main(argv=None):
     ap.add_argument("--attribution", action="store_true",
                     help="also each series' own parameters and the model solved with them")
     ap.add_argument("--friction", action="store_true", help="also mu_b grouped by Im and by Θ/Θ_t^r")
+    ap.add_argument("--residuals", nargs="+", default=["figure"], choices=["figure", "relative", "absolute"],
+                    help="residuals of the refit (sedxr.analysis.refit_parameters; several: one refit each)")
     ap.add_argument("--archive", type=Path, help="write the finished series as summaries into this folder")
     a = ap.parse_args(argv)
     if a.archive:
@@ -183,7 +187,8 @@ def main(argv=None):
     if a.stages:
         stage_table(rows)
     if a.refit:
-        refit_table(rows)
+        for residuals in a.residuals:
+            refit_table(rows, residuals)
     if a.attribution:
         attribution_table(rows)
     if a.friction:

@@ -17,12 +17,13 @@ Each relation is fitted to the data the paper shows it against:
 
 Eq. (7a) has no free parameter once μ_b is known (it is tested, not fitted: Figure 4a).
 
-By default the residuals are relative (divided by the ordinate): across s and Ga the ordinates
-span decades (Z from 0.2 d in viscous bedload to 13 d in aeolian saltation, V_z from 0.01 to
-0.3), and absolute residuals let the largest values set the fit.  For β this matters most: in
-saltation Z - s V_z^2 is the small difference of two large numbers (Θ/μ_b ~ 0.01 there), and on
-the campaign's 152 stages absolute least squares gave β = 0.47 ± 1.06, relative 0.93 ± 0.04
-(bedload alone: 1.01 and 0.93).
+By default (``residuals="figure"``) each relation's residual is taken in the coordinates of the
+paper's figure of it: V_z itself (Figure 4b), V_x/sqrt(Θ_t^r) (Figure 5b), U_x relative to the
+model (Figure 5a plots their ratio), and Z relative to itself, since Z spans decades across s
+and Ga (0.2 d in viscous bedload, 13 d in aeolian saltation), so that its figure needs log axes.
+With plain absolute residuals the largest Z set β, where in saltation Z - s V_z^2 is the small
+difference of two large numbers (Θ/μ_b ~ 0.01 there): on the campaign's 195 stages absolute
+least squares gave β = 0.47 ± 1.06, relative 0.97 ± 0.04.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ _RELATION = {
     "Z_Delta": "eq. (7d) U_x(Z; Z_Delta) with the simulated Theta_t^r, near-threshold stages (Figure 5a)",
 }
 _BOUNDS = {"gamma": (1e-6, 1.0 - 1e-9), "Z_Delta": (-5.0, 20.0)}
-RESIDUALS = ("relative", "absolute")
+RESIDUALS = ("figure", "relative", "absolute")
 
 
 def _flat(da: xr.DataArray, mask: xr.DataArray) -> np.ndarray:
@@ -90,7 +91,7 @@ def _nonlinear(model, y, scale, p0, bounds):
 
 
 def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_threshold=None, dim: str = "Theta",
-                     theta=None, kappa: float = 0.4, residuals: str = "relative") -> xr.Dataset:
+                     theta=None, kappa: float = 0.4, residuals: str = "figure") -> xr.Dataset:
     """Least-squares fits of μ_b^o, α, β, γ and Z_Δ to simulated stage averages.
 
     Parameters
@@ -116,17 +117,18 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
         Must be positive at every fitted stage.
     kappa : float
         von Kármán constant of eqs (7d), (7e) (0.4, as the paper; not fitted).
-    residuals : {"relative", "absolute"}
-        ``"relative"`` (default): each relation's residual divided by its ordinate (Z for
-        eq. (7c)), so that every stage counts by its relative misfit, as on the log axes the
-        ordinates need across s and Ga; ``"absolute"``: plain least squares of the ordinate.
+    residuals : {"figure", "relative", "absolute"}
+        ``"figure"`` (default): each residual in the coordinates of the paper's figure of its
+        relation (V_z; Z relative; U_x relative; V_x/sqrt(Θ_t^r)); ``"relative"``: every
+        residual divided by its ordinate (V_z, Z, U_x, V_x); ``"absolute"``: plain least
+        squares of the ordinate.
 
     Returns
     -------
     Dataset
         ``value``, ``std_error``, ``paper_value`` (the paper's, Section 3.2),
-        ``n_points``, ``rms_residual`` (of the fitted relation: relative, or in its ordinate's
-        units with ``residuals="absolute"``) over
+        ``n_points``, ``rms_residual`` (of the fitted relation, in the residuals' coordinates)
+        over
         ``param`` = (mu_b0, alpha, beta, gamma, Z_Delta), and ``covariance`` over
         (``param``, ``param_2``), the format :mod:`sedxr.threshold.bands` takes.
         ``attrs["relation_<param>"]`` says what was fitted to which stages.
@@ -139,8 +141,8 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
     Notes
     -----
     Each relation is a least-squares fit of its own ordinate (V_z, Z - sV_z^2, U_x, V_x; μ_b
-    for μ_b^o, whose fit is the mean either way), relative to the ordinate (V_z, Z, U_x, V_x)
-    by default, with no other weights as the stage averages carry no errors of their own; the
+    for μ_b^o, whose fit is the mean in every case), in the coordinates chosen by
+    ``residuals``, with no other weights as the stage averages carry no errors of their own; the
     standard errors are scaled by the residual variance (the scatter about the relation, so
     model error is counted as noise).  The relations are fitted separately, as the paper's
     figures do, so the covariance is diagonal: correlations between parameters of different
@@ -189,22 +191,29 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
     # the reference stage of eq. (7b): the smallest fitted Theta of each series
     ref_theta = theta.where(stages).min(dim)
     ref = (vx / mub**2).where(stages & (theta == ref_theta)).max(dim)
-    def scale(da, mask=stages):  # the divisor of the residuals
-        return np.abs(pts(da, mask)) if residuals == "relative" else 1.0
+    # the divisor of each relation's residuals: 1 (absolute), its ordinate (relative), or its
+    # figure's scale (``figure``: relative for Z and U_x, sqrt(Theta_t^r) for V_x, 1 for V_z)
+    figure = {"alpha": None, "beta": z, "Z_Delta": ux, "gamma": np.sqrt(theta_rt)}
+
+    def scale(name, ordinate, mask=stages):
+        if residuals == "absolute" or (residuals == "figure" and figure[name] is None):
+            return 1.0
+        by = ordinate if residuals == "relative" else figure[name]
+        return np.abs(pts(by, mask))
 
     fits = {
         "mu_b0": _constant(pts(mub)),
-        "alpha": _linear_through_origin(pts(np.sqrt(ref * vx)), pts(vz), scale(vz)),
-        "beta": _linear_through_origin(pts(theta / mub), pts(z - s * vz**2), scale(z)),
+        "alpha": _linear_through_origin(pts(np.sqrt(ref * vx)), pts(vz), scale("alpha", vz)),
+        "beta": _linear_through_origin(pts(theta / mub), pts(z - s * vz**2), scale("beta", z)),
     }
     sq = np.sqrt(pts(theta_rt, near))
     red = pts(ga, near) * sq
     zn, uxn, vxn = pts(z, near), pts(ux, near), pts(vx, near)
     wall = np.vectorize(kernels.law_of_the_wall, otypes=[float])
     ratio = np.vectorize(kernels.rebound_velocity_ratio, otypes=[float])
-    fits["Z_Delta"] = _nonlinear(lambda zd: sq * wall(red * (zn + zd), red, kappa), uxn, scale(ux, near),
+    fits["Z_Delta"] = _nonlinear(lambda zd: sq * wall(red * (zn + zd), red, kappa), uxn, scale("Z_Delta", ux, near),
                                  ModelParameters().Z_Delta, _BOUNDS["Z_Delta"])
-    fits["gamma"] = _nonlinear(lambda g: sq * ratio(uxn / sq, g, kappa), vxn, scale(vx, near),
+    fits["gamma"] = _nonlinear(lambda g: sq * ratio(uxn / sq, g, kappa), vxn, scale("gamma", vx, near),
                                ModelParameters().gamma, _BOUNDS["gamma"])
     names = list(REFIT_PARAMETERS)
     value = np.array([fits[n][0] for n in names])
@@ -219,8 +228,7 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
                          {"units": "1", "long_name": "value of Pahtz & Duran (2018), Section 3.2"}),
          "n_points": ("param", np.array(counts), {"units": "1", "long_name": "stages in the fit"}),
          "rms_residual": ("param", np.array([fits[n][2] for n in names]),
-                          {"units": "1", "long_name": f"rms residual of the fitted relation ({residuals}; absolute: "
-                                                      "in its ordinate's units)"}),
+                          {"units": "1", "long_name": f"rms residual of the fitted relation ({residuals} residuals)"}),
          "covariance": (("param", "param_2"), np.diag(std**2),
                         {"units": "1", "long_name": "covariance of the refitted parameters (separate fits: diagonal)"}),
          },
@@ -297,7 +305,7 @@ def own_parameter_thresholds(ds: xr.Dataset, *, theta_rt=None, stages=None, near
     >>> own = own_parameter_thresholds(lay.assign(s=10.0, Ga=1.0), theta_rt=float(fit.theta_rt),
     ...                                stages=fit.used.reindex_like(lay.Theta, fill_value=False))
     >>> print(f"{float(own.theta_rt / own.theta_rt_paper):.2f} {float(own.theta_rt / own.theta_rt_own):.2f}")
-    1.15 0.96
+    1.15 0.93
     """
     purpose = "own_parameter_thresholds"
     s, ga = (float(require(ds, n, purpose)) for n in ("s", "Ga"))

@@ -92,23 +92,29 @@ def test_stage_selection_and_bad_input():
         refit_parameters(ds.drop_vars("Vz"))
 
 
-def test_relative_residuals_count_each_stage_by_its_relative_misfit():
-    """Default residuals are relative to the ordinate: with 1 % multiplicative noise the rms of
-    eq. (7b)'s residual is of that size whatever V_z is; absolute residuals are in V_z's units
-    (V_z ~ 0.1-0.4 here, so 10x smaller).  Both recover exact stages."""
+def test_residuals_in_the_coordinates_of_each_figure():
+    """``residuals="relative"`` divides by the ordinate: with 1 % multiplicative noise the rms of
+    eq. (7b)'s residual is of that size whatever V_z is; absolute residuals are in V_z's units,
+    and so are the default's (Figure 4b plots V_z), while its eq. (7c) residual is relative to Z
+    (log axes).  Every choice recovers exact stages."""
     exact = synthetic()
-    for residuals in ("relative", "absolute"):
+    for residuals in ("figure", "relative", "absolute"):
         fit = refit_parameters(exact, kappa=KAPPA, residuals=residuals)
-        assert float(fit.value.sel(param="beta")) == pytest.approx(TRUE["beta"], rel=1e-7)
+        for name in ("alpha", "beta", "gamma", "Z_Delta"):
+            assert float(fit.value.sel(param=name)) == pytest.approx(TRUE[name], rel=1e-7), (residuals, name)
         assert residuals in fit.attrs["method"]
     noisy = synthetic(noise=0.01, seed=3)
-    rel = refit_parameters(noisy, kappa=KAPPA)
+    rel = refit_parameters(noisy, kappa=KAPPA, residuals="relative")
     ab = refit_parameters(noisy, kappa=KAPPA, residuals="absolute")
+    fig = refit_parameters(noisy, kappa=KAPPA)
     vz = float(np.sqrt((noisy.Vz**2).mean()))
     assert 0.004 < float(rel.rms_residual.sel(param="alpha")) < 0.03
     assert float(ab.rms_residual.sel(param="alpha")) == pytest.approx(
         float(rel.rms_residual.sel(param="alpha")) * vz, rel=0.5)
-    with pytest.raises(ValueError, match=r"residuals='log' is invalid: valid values are \('relative', 'absolute'\)"):
+    assert float(fig.value.sel(param="alpha")) == float(ab.value.sel(param="alpha"))
+    assert float(fig.value.sel(param="beta")) == float(rel.value.sel(param="beta"))
+    assert float(fig.value.sel(param="Z_Delta")) == pytest.approx(float(rel.value.sel(param="Z_Delta")), rel=1e-9)
+    with pytest.raises(ValueError, match=r"residuals='log' is invalid: valid values are \('figure', 'relative', "):
         refit_parameters(noisy, residuals="log")
 
 
