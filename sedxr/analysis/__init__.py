@@ -26,6 +26,7 @@ from .extrapolate import (
 )
 from .intervals import intervals_along, x0_intervals
 from .layer import (
+    GRID_TOP_SHARE_MAX,
     M_r,
     Q_r,
     S,
@@ -40,6 +41,7 @@ from .layer import (
     dense_bed_top,
     flux_weighted_velocity,
     friction_profile,
+    grid_top_share,
     layer_average,
     layer_integral,
     load,
@@ -78,6 +80,8 @@ __all__ = [
     "to_physical",
     "bed_surface",
     "dense_bed_top",
+    "grid_top_share",
+    "GRID_TOP_SHARE_MAX",
     "particle_stress",
     "production_rate",
     "layer_integral",

@@ -31,19 +31,20 @@ of the parabola through the discrete maximum and its two neighbours.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Hashable
 
 import numpy as np
 import xarray as xr
 
-from ._common import coord, edges, require, single_chunk, stamp, velocity_factor
+from ._common import coord, edges, is_dask, require, single_chunk, stamp, velocity_factor
 
 __all__ = [
     "bed_surface", "production_rate", "layer_integral", "value_at", "layer_average",
     "M_r", "Q_r", "transport_rate", "flux_weighted_velocity", "load", "ceased_stages", "friction_profile",
     "mu_b", "mu_bar", "zbar", "Z", "Zc", "S", "Vx", "Vz", "Ux", "updown_averages", "alpha_ratio",
     "transport_layer", "velocity_distribution", "cumulative_from_top", "at_reference", "particle_stress",
-    "dense_bed_top",
+    "dense_bed_top", "grid_top_share", "GRID_TOP_SHARE_MAX",
 ]
 
 Z_DIM = "z"
@@ -1165,6 +1166,55 @@ def alpha_ratio(ds: xr.Dataset, *, dim: str = "Theta", reference=None, z_r=None)
     return out
 
 
+GRID_TOP_SHARE_MAX = 0.02
+"""Largest share of eq. (11)'s layer integral that the top of the sampling grid may carry
+(:func:`grid_top_share`) before :func:`transport_layer` warns that the grid cuts the layer."""
+
+
+def grid_top_share(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
+    """How much of the transport layer the sampling grid cuts off at its top.
+
+    Integrated by parts, eq. (11)'s layer integral of the particle pressure P_zz (the
+    kinetic part ρ<v_z^2> of the grains above the grid is not sampled) carries a boundary term
+    ``(H - z_r) P_zz(H)`` at the grid's top H, which a grid that holds the whole layer has at
+    zero.  This returns it relative to the integral,
+    ``(H - z_r) P_zz(H) / int_{z_r}^H P_zz dz``: a lower bound of the relative error of Z
+    and s V_z^2 (the grains above H are missing from both).
+
+    Parameters
+    ----------
+    ds : Dataset
+        Engine output with ``Pt_zz``, ``Pc_zz`` (and what :func:`bed_surface` needs unless
+        ``z_r`` is given).
+    z_r : optional
+        Bed surface (default :func:`bed_surface`).
+
+    Returns
+    -------
+    DataArray ``grid_top_share``, dims (...), [1]
+        0 where nothing reaches the top bin.  On the campaign: 0 in bedload and at s <= 100
+        (grids 20-60 d above the bed); 0.09-0.42 on the stages of s = 2000, Ga = 10 with a grid
+        60 d above the bed, where eq. (11) fails by 23-87 %.
+
+    Examples
+    --------
+    >>> z = xr.DataArray(np.arange(0.025, 10, 0.05), dims="z")
+    >>> p = xr.DataArray(np.exp(-z.values), dims="z", coords={"z": z})
+    >>> ds = xr.Dataset({"Pt_zz": p, "Pc_zz": 0 * p})
+    >>> float(grid_top_share(ds, z_r=0.0)) < 1e-3, float(grid_top_share(ds.sel(z=slice(0, 3)), z_r=0.0)) > 0.1
+    (True, True)
+    """
+    purpose = "the sampling grid's share of the layer integral (eq. 11)"
+    zr = _zr(ds, z_r)
+    p = require(ds, "Pt_zz", purpose) + require(ds, "Pc_zz", purpose)
+    z = _zgrid(p, purpose)
+    top = float(edges(z)[-1])
+    share = (top - zr) * p.isel({Z_DIM: -1}, drop=True) / layer_integral(p, zr)
+    return stamp(share.where(share > 0, 0.0), "grid_top_share", units="1",
+                 long_name="boundary term of eq. (11) at the sampling grid's top, relative to its layer "
+                           "integral (0: the grid holds the whole layer)")
+
+
 def transport_layer(ds: xr.Dataset, *, z_r=None, source: str = "auto") -> xr.Dataset:
     """All transport-layer quantities of one run or sweep, sharing one bed surface.
 
@@ -1182,7 +1232,16 @@ def transport_layer(ds: xr.Dataset, *, z_r=None, source: str = "auto") -> xr.Dat
     Dataset
         ``z_r``, ``M_r``, ``Q_r_star``, ``Q_star``, ``vq_star``, ``M``, ``zbar``, ``Z``, ``Zc``,
         ``Zt`` (= s V_z^2), ``Z_P`` (= mean(P_zz/rho)/(g~ d), eq. (11)), ``S``, ``Vx``, ``Vz``,
-        ``Ux``, ``mu_b``, ``mu_bar``; the coordinates of ``ds`` other than ``z``, ``time``.
+        ``Ux``, ``mu_b``, ``mu_bar``, ``grid_top_share`` (:func:`grid_top_share`); the
+        coordinates of ``ds`` other than ``z``, ``time``.
+
+    Warns
+    -----
+    SedxrWarning
+        Where ``grid_top_share`` exceeds ``GRID_TOP_SHARE_MAX`` (0.02): the sampling grid cuts
+        the layer (raise ``sediment_bed(..., sample_height=)``), so Z, V_z and V_x miss the
+        highest grains.  Not for dask-backed data, which stay lazy (check
+        ``grid_top_share`` after computing).
 
     Notes
     -----
@@ -1204,7 +1263,17 @@ def transport_layer(ds: xr.Dataset, *, z_r=None, source: str = "auto") -> xr.Dat
         "S": stamp((z - zc) / z, "S"),
         "Vx": Vx(ds, z_r=zr), "Vz": Vz(ds, z_r=zr), "Ux": Ux(ds, z_r=zr),
         "mu_b": mu_b(ds, z_r=zr), "mu_bar": mu_bar(ds, z_r=zr),
+        "grid_top_share": grid_top_share(ds, z_r=zr),
     }
+    cut = out["grid_top_share"]
+    if not is_dask(cut) and bool((cut > GRID_TOP_SHARE_MAX).any()):  # lazy data stay lazy: no check
+        from ..meta import SedxrWarning
+
+        top = float(edges(_zgrid(ds["rho"], "transport_layer"))[-1])
+        warnings.warn(f"the sampling grid (top at z = {top:.4g} d) cuts the transport layer: its top carries "
+                      f"up to {float(cut.max()):.3g} of eq. (11)'s layer integral (grid_top_share > "
+                      f"{GRID_TOP_SHARE_MAX}), so Z, V_z and V_x miss the highest grains; raise sample_height "
+                      "(sediment_bed(..., sample_height=, column_height=))", SedxrWarning, stacklevel=2)
     res = xr.Dataset(out)
     res.attrs = {k: v for k, v in ds.attrs.items() if k in ("references", "title")}
     res.attrs["comment"] = ("transport-layer quantities of Pähtz & Durán (2018) Section 2.2 and 3.2; "

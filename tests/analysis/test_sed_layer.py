@@ -309,3 +309,29 @@ def test_layer_integral_ignores_undefined_values_below_z_r(bed):
     prof = bed.rho.where(bed.z > 5.5)
     assert float(A.layer_integral(prof, ZR)) == pytest.approx(float(A.layer_integral(bed.rho, ZR)), rel=1e-12)
     assert np.isnan(float(A.layer_integral(bed.rho.where(bed.z < 8.0), ZR)))
+
+
+def test_a_grid_that_cuts_the_layer_is_measured_and_warned_about(bed):
+    """grid_top_share is eq. (11)'s boundary term at the grid's top, (H - z_r) P_zz(H) over
+    int_{z_r}^H P_zz dz.  For the exponential layer cut at H = z_r + h lam it is
+    h e^-h / (1 - e^-h) (0.157 at h = 3); the whole grid (15 lam) has 15 e^-15 ~ 5e-6.  The
+    bin-centre value P_zz(H - dz/2) stands for P_zz(H): 1.2 dz/lam = 2.5 % relative, the
+    tolerance 3 %.  A cut grid warns (SedxrWarning) and names sample_height; the whole one not."""
+    import warnings
+
+    from sedxr import SedxrWarning
+
+    assert float(A.grid_top_share(bed, z_r=ZR)) < 1e-4
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SedxrWarning)
+        assert float(A.transport_layer(bed, z_r=ZR).grid_top_share) < A.GRID_TOP_SHARE_MAX
+    h = 3.0
+    cut = bed.where(bed.z < ZR + h * LAM, drop=True)
+    top = float(cut.z.max()) + DZ / 2
+    h = (top - ZR) / LAM
+    share = float(A.grid_top_share(cut, z_r=ZR))
+    assert share == pytest.approx(h * np.exp(-h) / (1 - np.exp(-h)), rel=0.03)
+    with pytest.warns(SedxrWarning, match=r"cuts the transport layer.*raise sample_height"):
+        lay = A.transport_layer(cut, z_r=ZR)
+    assert float(lay.grid_top_share) == share
+    assert float(lay.Z) < LAM * (1 - 0.5 * share)  # the cut layer's Z misses its highest grains
