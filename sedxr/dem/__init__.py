@@ -16,12 +16,13 @@ from .scene import (
     binary_collision,
     binary_restitution,
     fluid_column,
+    layer_room,
     log_layer,
     sediment_bed,
     settling_grain,
 )
 
 __all__ = ["Scene", "Params", "SimulationError", "binary_collision", "binary_restitution", "settling_grain",
-           "fluid_column", "log_layer", "sediment_bed", "run", "cessation", "kick_surface",
+           "fluid_column", "layer_room", "log_layer", "sediment_bed", "run", "cessation", "kick_surface",
            "guo_julien_f", "guo_julien_z0", "terminal_velocity",
            "TANGENTIAL_LAWS", "FORCE_WEIGHTINGS"]

@@ -23,7 +23,7 @@ from .params import Params, _bad
 
 __all__ = ["Scene", "binary_collision", "binary_restitution", "settling_grain", "fluid_column", "log_layer",
            "sediment_bed", "SimulationError", "check_drag_stability", "check_step_restitution",
-           "stable_fluid_interval"]
+           "stable_fluid_interval", "layer_room"]
 
 _PARTICLE_ARRAYS = ("x", "z", "vx", "vz", "omega", "d")
 
@@ -930,6 +930,40 @@ def log_layer(scene, z_lo, z_hi, kappa=0.4):
     return float(slope), float(zd), (scene.zc[m] - zd) * np.exp(-kappa * scene.u[m] / us)
 
 
+SALTATION_ROOM_Z = 20.0
+"""Sampling grid above the bed for s >= 100, in multiples of the model's layer thickness Z."""
+ROOM_MAX = 1000.0
+"""Largest default grid above the bed, [d]: 20,000 bins, whose profiles of one sampling window
+take 6 MB (every window of a run is kept)."""
+
+
+def layer_room(s: float, Ga: float) -> float:
+    """How far above the bed top :func:`sediment_bed` samples by default, [d].
+
+    The grid must hold the transport layer: eq. (11) and the layer averages Z, V_x, V_z miss
+    the grains above it (:func:`sedxr.analysis.grid_top_share`).  Bedload (s < 100, Z <= 1 d):
+    20 d.  s >= 100: the larger of 60 d and ``SALTATION_ROOM_Z`` (20) times Z of the model at
+    its threshold (eq. (7c), :func:`sedxr.rebound_threshold`, sphere drag).  At s = 2000,
+    Ga = 10 (Z = 14 d) the density decays over 30-37 d, 2.4 Z (measured on the paper's 1181 d),
+    so 20 Z puts the top 8 decay lengths above the bed (grid_top_share ~ 0); 60 d cut that
+    layer (grid_top_share 0.09-0.42, eq. (11) off by 23-87 %, mu_b 17 % low).  At s = 100 the
+    60 d held it (Z = 1.6-2.4 d, nothing reached the top).  At most ``ROOM_MAX`` (1000 d; Mars,
+    s ~ 1e5, would need 2,800 d): beyond, pass ``sample_height`` and mind the memory of the
+    windows; ``transport_layer`` warns where the grid cuts the layer.
+
+    Examples
+    --------
+    >>> layer_room(2.65, 20.0), layer_room(100.0, 20.0), round(layer_room(2000.0, 10.0))
+    (20.0, 60.0, 279)
+    """
+    if s < 100:
+        return 20.0
+    from ..threshold import rebound_threshold
+
+    z = float(rebound_threshold(s, Ga, drag="sphere").Z)
+    return min(max(60.0, SALTATION_ROOM_Z * z), ROOM_MAX) if math.isfinite(z) else 60.0
+
+
 def sediment_bed(s, Ga, Theta, length=100.0, layers=10, seed=0, *, params=None, fluid=True,
                  sample_height=None, column_height=None, settle_time=40.0, diameters=(0.8, 1.2),
                  distribution="uniform") -> Scene:
@@ -960,8 +994,9 @@ def sediment_bed(s, Ga, Theta, length=100.0, layers=10, seed=0, *, params=None, 
     fluid : bool
         False gives a dry bed (contacts and gravity only).
     sample_height : float, [d], optional
-        Top of the uniform grid; default bed top + 20 d for s < 100, + 60 d above
-        (saltation reaches higher).
+        Top of the uniform grid; default bed top + :func:`layer_room` (20 d for s < 100; for
+        saltation the larger of 60 d and 20 times the model's layer thickness Z: 280 d at
+        s = 2000, Ga = 10).
     column_height : float, [d], optional
         Top of the fluid column (the imposed-stress boundary), >= ``sample_height``;
         default ``sample_height + 50`` (as :class:`Scene`).
@@ -1046,7 +1081,7 @@ def sediment_bed(s, Ga, Theta, length=100.0, layers=10, seed=0, *, params=None, 
             break
     top = float(np.sort(settle.z + 0.5 * settle.d)[-max(nrow // 2, 1)])
     if sample_height is None:
-        sample_height = top + (20.0 if s < 100 else 60.0)
+        sample_height = top + layer_room(s, Ga) if fluid else top + 20.0
     bed = Scene(settle.x, settle.z, d, glued=glued, length=length, s=s if fluid else math.inf,
                 Ga=Ga if fluid else math.nan, Theta=Theta if fluid else 0.0, contacts=True,
                 gravity=True, drag=fluid, added_mass=fluid, fluid=fluid, wall=True, params=params,

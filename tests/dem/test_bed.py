@@ -114,3 +114,24 @@ def test_regularised_coulomb_bed_creeps_more(static_run):
     creep_c = np.mean(np.abs((bed.x - x0 + L / 2) % L - L / 2)[mob])
     creep_s = np.mean(np.abs((bed_s.x - x0s + L / 2) % L - L / 2)[mob])
     assert creep_c > 2 * creep_s
+
+
+def test_the_default_grid_holds_the_transport_layer():
+    """sediment_bed samples 20 d above the bed in bedload and, for s >= 100, the larger of
+    60 d and 20 x the model's layer thickness Z (at s = 2000, Ga = 10 the measured density
+    decays over 2.4 Z, so 20 Z is 8 decay lengths; 60 d above the bed cut that layer), at most
+    ROOM_MAX; the fluid column reaches 50 d above the grid."""
+    from sedxr import rebound_threshold
+
+    z2000 = float(rebound_threshold(2000.0, 10.0, drag="sphere").Z)
+    assert dem.layer_room(2.65, 20.0) == dem.layer_room(10.0, 50.0) == 20.0
+    assert dem.layer_room(100.0, 20.0) == 60.0  # Z = 2.4 d: 60 d held the layer
+    assert dem.layer_room(2000.0, 10.0) == pytest.approx(20.0 * z2000, rel=1e-12) and 20.0 * z2000 > 250.0
+    assert dem.layer_room(1e5, 10.0) == dem.scene.ROOM_MAX
+    bed = dem.sediment_bed(2000.0, 10.0, 0.02, length=20, layers=3, settle_time=6.0,
+                           params=dem.Params(drag_coupling="implicit"))
+    top = float(np.sort(bed.z + 0.5 * bed.d)[-bed.z.size // 6])
+    assert bed.sample_height - top == pytest.approx(20.0 * z2000, abs=1.0)
+    assert bed.column_height == pytest.approx(bed.sample_height + 50.0)
+    dry = dem.sediment_bed(2000.0, 10.0, 0.02, length=20, layers=3, settle_time=6.0, fluid=False)
+    assert dry.sample_height - top == pytest.approx(20.0, abs=1.0)
