@@ -951,6 +951,18 @@ def layer_room(s: float, Ga: float) -> float:
     s ~ 1e5, would need 2,800 d): beyond, pass ``sample_height`` and mind the memory of the
     windows; ``transport_layer`` warns where the grid cuts the layer.
 
+    Parameters
+    ----------
+    s : float
+        Density ratio rho_p/rho_f.
+    Ga : float
+        Galileo number sqrt((s-1) g d^3)/nu.
+
+    Returns
+    -------
+    float, [d]
+        Height of the sampling grid above the bed top.
+
     Examples
     --------
     >>> layer_room(2.65, 20.0), layer_room(100.0, 20.0), round(layer_room(2000.0, 10.0))
