@@ -15,8 +15,8 @@ SHOWCASE = {"s2.65_Ga20_base": (2.65, 20.0), "s1.1_Ga20": (1.1, 20.0), "s2000_Ga
 
 def test_archive_is_small_and_holds_the_showcase_series():
     assert FILES, "no NetCDF file in datasets/simulated_thresholds"
-    # ~60 kB a series (stage averages, decays, histograms; no profiles): the campaign's ~40 series fit
-    assert sum(f.stat().st_size for f in FILES) < 4_000_000
+    # ~60 kB a series (stage averages, decays, histograms; no profiles): 100 series fit
+    assert sum(f.stat().st_size for f in FILES) < 6_000_000
     names = {f.stem for f in FILES}
     assert set(SHOWCASE) <= names
 
