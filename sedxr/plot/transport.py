@@ -36,6 +36,17 @@ def _scatter(ax, x, y, label, color):
     ax.plot(np.ravel(x.values), np.ravel(y.values), "o", ms=5, color=color, label=label)
 
 
+def _one_to_one_log(ax, x, y):
+    """Log axes with the 1:1 line over the positive values of ``x`` and ``y``."""
+    vals = np.concatenate([np.ravel(x.values), np.ravel(y.values)])
+    vals = vals[np.isfinite(vals) & (vals > 0)]
+    if vals.size:
+        lim = np.array([vals.min() / 1.5, vals.max() * 1.5])
+        ax.plot(lim, lim, "k-", lw=1)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+
+
 def _colors(n):
     import matplotlib.pyplot as plt
 
@@ -69,14 +80,7 @@ def figure4(cmp: xr.Dataset, axes=None):
         _scatter(ax[2], g["Z_model"], g["Z"], label, c)
     lim = np.nanmax([np.nanmax(cmp["Vz_scale"].values), np.nanmax(cmp["Vz"].values)]) * 1.1
     ax[1].plot([0.0, lim], [0.0, alpha * lim], "k-", lw=1)
-    # Z spans bedload (~0.3) to saltation (~10): on log axes both show
-    zs = np.concatenate([np.ravel(cmp["Z_model"].values), np.ravel(cmp["Z"].values)])
-    zs = zs[np.isfinite(zs) & (zs > 0)]
-    if zs.size:
-        lims = np.array([zs.min() / 1.5, zs.max() * 1.5])
-        ax[2].plot(lims, lims, "k-", lw=1)
-        ax[2].set_xscale("log")
-        ax[2].set_yscale("log")
+    _one_to_one_log(ax[2], cmp["Z_model"], cmp["Z"])  # Z spans bedload (~0.3) to saltation (~15)
     ax[0].set_xscale("log")
     ax[0].set_xlabel(r"$\mathrm{Im}\,\Theta/\Theta_t^r$")
     ax[0].set_ylabel(r"$U_x - V_x$")
@@ -119,13 +123,7 @@ def figure5(cmp: xr.Dataset, axes=None):
     ax[0].axhline(1.0, color="k", lw=1)
     w = np.linspace(0.0, max(1.0, 1.1 * float(np.nanmax(cmp["Ux_scaled"].values))), 200)
     ax[1].plot(w, (2 / kappa) * np.sqrt(1 - np.exp(-0.25 * gamma**2 * kappa**2 * w**2)), "k-", lw=1)
-    vals = np.concatenate([np.ravel(cmp["theta_rt"].values), np.ravel(cmp["theta_rt_model"].values)])
-    vals = vals[np.isfinite(vals) & (vals > 0)]
-    if vals.size:
-        lim = np.array([vals.min() / 1.5, vals.max() * 1.5])
-        ax[2].plot(lim, lim, "k-", lw=1)
-        ax[2].set_xscale("log")
-        ax[2].set_yscale("log")
+    _one_to_one_log(ax[2], cmp["theta_rt"], cmp["theta_rt_model"])
     ax[0].set_xlabel(r"$\Theta/\Theta_t^r$")
     ax[0].set_ylabel(r"$U_x/[\sqrt{\Theta_t^r}f(\mathrm{Re}_{\bar z},\mathrm{Re}_d)]$")
     ax[1].set_xlabel(r"$U_x/\sqrt{\Theta_t^r}$")
