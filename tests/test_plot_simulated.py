@@ -32,8 +32,8 @@ def test_figure_data_are_the_fits_of_the_bundled_series():
     assert float(f8.M.sel(s=1.1, Ga=20.0, Theta=0.084)) == 0.0  # the ceased stage: no load
     # Figure 9: the series that kept their histograms, each stage's distribution normalised
     f9 = data["figure9"]
-    # the campaign's series of each condition (s = 2000: the paper's domain, seed 0)
-    assert "saltation_1181_fast_s2000_Ga10_L1181_seed0" in set(f9.series.values)
+    # the campaign's series of each condition (s = 2000: the paper's domain, the grid that holds the layer)
+    assert "saltation_1181_tall_s2000_Ga10_L1181_seed4" in set(f9.series.values)
     assert {(float(s), float(g)) for s, g in zip(f9.s.values, f9.Ga.values, strict=True)} <= {(2000.0, 10.0),
                                                                                              (1.1, 20.0)}
     dv = f9.vx_hat.diff("vx_bin").mean("vx_bin")
