@@ -37,6 +37,7 @@ from collections.abc import Hashable
 import numpy as np
 import xarray as xr
 
+from ..meta import SedxrWarning
 from ._common import coord, edges, is_dask, require, single_chunk, stamp, velocity_factor
 
 __all__ = [
@@ -1192,9 +1193,10 @@ def grid_top_share(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     Returns
     -------
     DataArray ``grid_top_share``, dims (...), [1]
-        0 where nothing reaches the top bin.  On the campaign: 0 in bedload and at s <= 100
-        (grids 20-60 d above the bed); 0.09-0.42 on the stages of s = 2000, Ga = 10 with a grid
-        60 d above the bed, where eq. (11) fails by 23-87 %.
+        ``attrs["grid_top"]``: the grid's top H [d].  0 where nothing reaches the top bin.  On
+        the campaign: 0 in bedload and at s <= 100 (grids 20-60 d above the bed); 0.09-0.42 on
+        the stages of s = 2000, Ga = 10 with a grid 60 d above the bed, where eq. (11) fails by
+        23-87 %.
 
     Examples
     --------
@@ -1210,9 +1212,11 @@ def grid_top_share(ds: xr.Dataset, *, z_r=None) -> xr.DataArray:
     z = _zgrid(p, purpose)
     top = float(edges(z)[-1])
     share = (top - zr) * p.isel({Z_DIM: -1}, drop=True) / layer_integral(p, zr)
-    return stamp(share.where(share > 0, 0.0), "grid_top_share", units="1",
-                 long_name="boundary term of eq. (11) at the sampling grid's top, relative to its layer "
-                           "integral (0: the grid holds the whole layer)")
+    out = stamp(share.where(share > 0, 0.0), "grid_top_share", units="1",
+                long_name="boundary term of eq. (11) at the sampling grid's top, relative to its layer "
+                          "integral (0: the grid holds the whole layer)")
+    out.attrs["grid_top"] = top
+    return out
 
 
 def transport_layer(ds: xr.Dataset, *, z_r=None, source: str = "auto") -> xr.Dataset:
@@ -1267,11 +1271,8 @@ def transport_layer(ds: xr.Dataset, *, z_r=None, source: str = "auto") -> xr.Dat
     }
     cut = out["grid_top_share"]
     if not is_dask(cut) and bool((cut > GRID_TOP_SHARE_MAX).any()):  # lazy data stay lazy: no check
-        from ..meta import SedxrWarning
-
-        top = float(edges(_zgrid(ds["rho"], "transport_layer"))[-1])
-        warnings.warn(f"the sampling grid (top at z = {top:.4g} d) cuts the transport layer: its top carries "
-                      f"up to {float(cut.max()):.3g} of eq. (11)'s layer integral (grid_top_share > "
+        warnings.warn(f"the sampling grid (top at z = {cut.attrs['grid_top']:.4g} d) cuts the transport layer: "
+                      f"its top carries up to {float(cut.max()):.3g} of eq. (11)'s layer integral (grid_top_share > "
                       f"{GRID_TOP_SHARE_MAX}), so Z, V_z and V_x miss the highest grains; raise sample_height "
                       "(sediment_bed(..., sample_height=, column_height=))", SedxrWarning, stacklevel=2)
     res = xr.Dataset(out)

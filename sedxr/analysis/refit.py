@@ -23,7 +23,7 @@ model (Figure 5a plots their ratio), and Z relative to itself, since Z spans dec
 and Ga (0.2 d in viscous bedload, 13 d in aeolian saltation), so that its figure needs log axes.
 With plain absolute residuals the largest Z set β, where in saltation Z - s V_z^2 is the small
 difference of two large numbers (Θ/μ_b ~ 0.01 there): on the campaign's 195 stages absolute
-least squares gave β = 0.47 ± 1.06, relative 0.97 ± 0.04.
+least squares gave β = 0.59 ± 0.91, figure residuals 0.965 ± 0.036 (docs/dem_model.md).
 """
 
 from __future__ import annotations
