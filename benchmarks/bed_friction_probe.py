@@ -58,6 +58,7 @@ CASES = {
     "bidisperse": ({}, {"distribution": "bidisperse"}),
     "bidisperse-seed1": ({}, {"distribution": "bidisperse", "seed": 1}),
     "mixing-damped-in-bed": ({"mixing_phi_max": 0.6}, {}),
+    "fluid-fraction-force": ({"force_weighting": "fluid_fraction"}, {}),
 }
 MU_PAPER = 0.63
 
