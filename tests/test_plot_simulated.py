@@ -33,7 +33,7 @@ def test_figure_data_are_the_fits_of_the_bundled_series():
     # Figure 9: the series that kept their histograms, each stage's distribution normalised
     f9 = data["figure9"]
     # the campaign's series of each condition (s = 2000: the paper's domain, the grid that holds the layer)
-    assert "saltation_1181_tall_s2000_Ga10_L1181_seed4" in set(f9.series.values)
+    assert "saltation_1181_tall_s2000_Ga10_L1181_seed2" in set(f9.series.values)
     assert {(float(s), float(g)) for s, g in zip(f9.s.values, f9.Ga.values, strict=True)} <= {(2000.0, 10.0),
                                                                                              (1.1, 20.0)}
     dv = f9.vx_hat.diff("vx_bin").mean("vx_bin")
