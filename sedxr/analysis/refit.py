@@ -203,7 +203,9 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
 
     fits = {
         "mu_b0": _constant(pts(mub)),
-        "alpha": _linear_through_origin(pts(np.sqrt(ref * vx)), pts(vz), scale("alpha", vz)),
+        # (the unfitted stages of a static bed may have V_x <= 0: NaN there, not a warning)
+        "alpha": _linear_through_origin(pts(np.sqrt((ref * vx).where(lambda p: p >= 0))), pts(vz),
+                                        scale("alpha", vz)),
         "beta": _linear_through_origin(pts(theta / mub), pts(z - s * vz**2), scale("beta", z)),
     }
     sq = np.sqrt(pts(theta_rt, near))

@@ -5,7 +5,7 @@ import pytest
 import xarray as xr
 
 from sedxr import rebound_threshold
-from sedxr.analysis import REFIT_PARAMETERS, refit_parameters
+from sedxr.analysis import REFIT_PARAMETERS, model_comparison, refit_parameters
 from sedxr.threshold import kernels
 from sedxr.threshold.bands import model_band
 
@@ -78,6 +78,25 @@ def test_noisy_stages_within_their_standard_errors():
     pulls = np.array(pulls)
     # the errors are of the right size: pulls O(1), not all tiny nor large
     assert np.all(np.abs(pulls) < 5) and 0.3 < np.sqrt(np.mean(pulls**2)) < 3
+
+
+def test_an_unfitted_static_stage_is_left_out_without_warnings():
+    """A stage of a static or creeping bed (V_x <= 0, M = 0) outside the fit changes nothing."""
+    import warnings
+
+    ds = synthetic()
+    lowest = ds.isel(Theta=[0]).assign_coords(Theta=[0.01])
+    static = lowest.assign(Vx=lowest.Vx * 0 - 0.002, Vz=lowest.Vz * 0.0, mu_b=lowest.mu_b * 0.01)
+    with_static = xr.concat([static, ds], dim="Theta", join="outer", data_vars="minimal")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        fit = refit_parameters(with_static, stages=with_static.Theta > 0.01, kappa=KAPPA)
+    np.testing.assert_allclose(fit.value.values, refit_parameters(ds, kappa=KAPPA).value.values, rtol=1e-12)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        cmp = model_comparison(with_static, theta_rt=with_static.theta_rt)
+    # Figure 4b's abscissa is undefined at the static stage (V_x < 0): NaN, not a warning
+    assert bool(cmp.Vz_scale.sel(Theta=0.01, series=0).isnull())
 
 
 def test_stage_selection_and_bad_input():
