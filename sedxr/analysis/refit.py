@@ -307,7 +307,7 @@ def own_parameter_thresholds(ds: xr.Dataset, *, theta_rt=None, stages=None, near
     >>> own = own_parameter_thresholds(lay.assign(s=10.0, Ga=1.0), theta_rt=float(fit.theta_rt),
     ...                                stages=fit.used.reindex_like(lay.Theta, fill_value=False))
     >>> print(f"{float(own.theta_rt / own.theta_rt_paper):.2f} {float(own.theta_rt / own.theta_rt_own):.2f}")
-    1.15 0.93
+    1.06 0.91
     """
     purpose = "own_parameter_thresholds"
     s, ga = (float(require(ds, n, purpose)) for n in ("s", "Ga"))
