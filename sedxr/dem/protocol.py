@@ -128,9 +128,12 @@ def run_stage(scene, theta, stage_duration, sample_every, hist_band, relax_fluid
         units="1", long_name="end of the first averaged window, since the start of the stage, in units of sqrt(d/g~)")
     for name in _DECAY_VARS:
         avg[f"{name}_t"] = decay[name]
-    avg["stage_wall_time"] = xr.DataArray(time.perf_counter() - t_wall, attrs={
+    # both clocks read before anything else runs, CPU inside wall, so that cpu <= wall holds
+    cpu = time.thread_time() - t_cpu
+    wall = time.perf_counter() - t_wall
+    avg["stage_wall_time"] = xr.DataArray(wall, attrs={
         "units": "s", "long_name": "wall time of the stage (fluid relaxation, run and averaging)"})
-    avg["stage_cpu_time"] = xr.DataArray(time.thread_time() - t_cpu, attrs=CPU_TIME_ATTRS)
+    avg["stage_cpu_time"] = xr.DataArray(cpu, attrs=CPU_TIME_ATTRS)
     return avg.expand_dims(Theta=[float(theta)])
 
 
