@@ -25,7 +25,7 @@ from ..threshold import kernels
 from ..threshold.model import ModelParameters, drag_coefficients, rebound_threshold
 from ._common import coord, stamp
 from .cessation import threshold_from_load
-from .layer import at_reference, ceased_stages, transport_layer
+from .layer import at_reference, ceased_stages, eq7b_scale, transport_layer
 
 __all__ = ["model_comparison"]
 
@@ -134,8 +134,7 @@ def model_comparison(ds: xr.Dataset, *, theta_rt=None, drag="sphere", params: Mo
     ref_q = vx / mub**2
     if reference is None and "Q" in ds.variables and dim in ds["Q"].dims:
         ref_q = ref_q.where(~ceased_stages(ds, dim))
-    # undefined (NaN) where a stage's V_x is not positive: a static or creeping bed, no rebounds
-    vz_scale = np.sqrt((at_reference(ref_q, dim, reference) * vx).where(lambda p: p >= 0))
+    vz_scale = eq7b_scale(at_reference(ref_q, dim, reference), vx)
     out["Vz_scale"] = v("Vz_scale", vz_scale, "sqrt([mu_b^-2 V_x]_(Theta ~ Theta_t^r) V_x), abscissa of Fig. 4b")
     out["Vz_model"] = v("Vz_model", params.alpha * vz_scale, f"V_z of eq. (7b), alpha = {params.alpha}, {U}")
     out["Z_model"] = v("Z_model", params.beta * theta / mub + s * vz**2,

@@ -1119,6 +1119,25 @@ def at_reference(q: xr.DataArray, dim: str, reference):
     return qs.where(first).sum(dim, min_count=1)
 
 
+def eq7b_scale(ref_q: xr.DataArray, vx: xr.DataArray) -> xr.DataArray:
+    """Eq. (7b)'s V_z over α, ``sqrt(ref_q V_x)`` (the abscissa of the paper's Figure 4b).
+
+    Parameters
+    ----------
+    ref_q : DataArray
+        ``V_x/μ_b²`` of the reference stage (Θ ≈ Θ_t^r).
+    vx : DataArray
+        V_x of each stage.
+
+    Returns
+    -------
+    DataArray
+        NaN where ``ref_q V_x < 0`` (a static or creeping bed's V_x <= 0: no rebounds), so
+        that such a stage is undefined rather than a RuntimeWarning.
+    """
+    return xr.apply_ufunc(np.sqrt, (ref_q * vx).where(lambda p: p >= 0), dask="allowed")
+
+
 def alpha_ratio(ds: xr.Dataset, *, dim: str = "Theta", reference=None, z_r=None) -> xr.Dataset:
     """The ratios that define α (paper eqs (9), (10) and Figure S3).
 

@@ -37,6 +37,7 @@ from ..meta import __version__
 from ..threshold import kernels
 from ..threshold.model import ModelParameters, rebound_threshold
 from ._common import require
+from .layer import eq7b_scale
 
 __all__ = ["REFIT_PARAMETERS", "refit_parameters", "own_parameter_thresholds"]
 
@@ -203,9 +204,7 @@ def refit_parameters(ds: xr.Dataset, *, theta_rt=None, stages=None, near_thresho
 
     fits = {
         "mu_b0": _constant(pts(mub)),
-        # (the unfitted stages of a static bed may have V_x <= 0: NaN there, not a warning)
-        "alpha": _linear_through_origin(pts(np.sqrt((ref * vx).where(lambda p: p >= 0))), pts(vz),
-                                        scale("alpha", vz)),
+        "alpha": _linear_through_origin(pts(eq7b_scale(ref, vx)), pts(vz), scale("alpha", vz)),
         "beta": _linear_through_origin(pts(theta / mub), pts(z - s * vz**2), scale("beta", z)),
     }
     sq = np.sqrt(pts(theta_rt, near))

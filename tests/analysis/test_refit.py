@@ -1,5 +1,7 @@
 """Refit of μ_b^o, α, β, γ, Z_Δ (paper Section 3.2) on synthetic stages with known parameters."""
 
+import warnings
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -82,8 +84,6 @@ def test_noisy_stages_within_their_standard_errors():
 
 def test_an_unfitted_static_stage_is_left_out_without_warnings():
     """A stage of a static or creeping bed (V_x <= 0, M = 0) outside the fit changes nothing."""
-    import warnings
-
     ds = synthetic()
     lowest = ds.isel(Theta=[0]).assign_coords(Theta=[0.01])
     static = lowest.assign(Vx=lowest.Vx * 0 - 0.002, Vz=lowest.Vz * 0.0, mu_b=lowest.mu_b * 0.01)
